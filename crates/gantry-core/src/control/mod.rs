@@ -1,0 +1,95 @@
+//! Controllers behind one real-time interface.
+//!
+//! A controller is a struct with explicit state; [`Controller::update`] maps one sample of the
+//! bench's measurements and the reference to the two motor forces. It allocates nothing, reads no
+//! clock and never panics: a non-finite or absurd measurement gives a finite, force-limited
+//! command (see each controller's docs for what it does then).
+
+pub mod pd;
+
+pub use pd::{Pd, PdGains};
+
+use crate::trajectory::RefSample;
+
+/// One sample of what the bench measures.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Measurement {
+    /// Encoder positions `(x1, x2)` of the motors, m.
+    pub x_m: [f64; 2],
+    /// Velocity estimates `(ẋ1, ẋ2)` of the motors, m/s (provided by the caller).
+    pub v_mps: [f64; 2],
+    /// End-effector offset along the beam `h`, m (from the Y axis).
+    pub h_m: f64,
+    /// End-effector velocity along the beam `ḣ`, m/s.
+    pub hd_mps: f64,
+}
+
+/// The motor force command `(u1, u2)`, N.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Command {
+    /// Forces of motor 1 and motor 2, N, already limited to the controller's force limits.
+    pub u_n: [f64; 2],
+}
+
+/// Internal signals a controller exposes for logging (all SI). Fields a controller does not
+/// have are `NaN`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Signals {
+    /// Tracking errors of the motors as the controller sees them, `x_i − x_d`, m.
+    pub e_m: [f64; 2],
+    /// Synchronous error `e_s = x1 − x2` as measured, m.
+    pub e_s_m: f64,
+    /// Tracking error `e_x = (x1 + x2)/2 − x_d` as measured, m.
+    pub e_x_m: f64,
+    /// ARSCR/RSCR error `z1 = x_θ − x_θd` in (m, rad).
+    pub z1: [f64; 2],
+    /// ARSCR/RSCR error `z2 = ż1 + K1·z1` in (m/s, rad/s).
+    pub z2: [f64; 2],
+    /// Parameter estimate `ξ̂` (units of [`crate::params::XI_UNITS`]).
+    pub xi_hat: [f64; 9],
+    /// Lyapunov function `V = ½z1ᵀMz1 + ½z2ᵀMz2` of Eq. (29), J-like units.
+    pub lyapunov: f64,
+    /// Decay rate `λ = 2σmin(Λ2)/σmax(M)` of Theorem 1, 1/s.
+    pub lambda_per_s: f64,
+    /// Command before saturation `(u1, u2)`, N.
+    pub u_unsat_n: [f64; 2],
+    /// True when the last measurement was rejected as non-finite or implausible.
+    pub measurement_rejected: bool,
+}
+
+impl Default for Signals {
+    fn default() -> Self {
+        Self {
+            e_m: [f64::NAN; 2],
+            e_s_m: f64::NAN,
+            e_x_m: f64::NAN,
+            z1: [f64::NAN; 2],
+            z2: [f64::NAN; 2],
+            xi_hat: [f64::NAN; 9],
+            lyapunov: f64::NAN,
+            lambda_per_s: f64::NAN,
+            u_unsat_n: [f64::NAN; 2],
+            measurement_rejected: false,
+        }
+    }
+}
+
+/// The real-time controller interface shared by every controller.
+pub trait Controller {
+    /// Computes the command for sample time `t_s` (s) from a measurement and the reference
+    /// `x_d, ẋ_d, ẍ_d` (m, m/s, m/s²). Real-time safe: no allocation, no I/O, no panic.
+    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command;
+    /// Returns the controller to its initial state (integrators, estimates, filters).
+    fn reset(&mut self);
+    /// The internal signals of the last update.
+    fn signals(&self) -> Signals;
+    /// A short name for logs and tables, e.g. `"PD"`.
+    fn name(&self) -> &'static str;
+}
+
+/// True when every entry of the measurement is finite.
+pub fn measurement_is_finite(m: &Measurement) -> bool {
+    m.x_m.iter().chain(m.v_mps.iter()).all(|v| v.is_finite())
+        && m.h_m.is_finite()
+        && m.hd_mps.is_finite()
+}

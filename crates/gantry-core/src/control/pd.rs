@@ -1,0 +1,156 @@
+//! Independent PD per motor (Section 4.2): each motor tracks `x_d` on its own,
+//! `u_i = kP_i·(x_d − x_i) + kD_i·(ẋ_d − ẋ_i)`.
+
+use super::{measurement_is_finite, Command, Controller, Measurement, Signals};
+use crate::error::ParamError;
+use crate::params::{non_negative, ForceLimits};
+use crate::trajectory::RefSample;
+
+/// Gains of the per-motor PD.
+///
+/// The paper prints `kP = (600, 500)`, `kD = (30, 20)` without units; they are read as N/mm and
+/// N·s/mm (see `docs/ASSUMPTIONS.md`), i.e. [`PdGains::paper`] is `kP = (6e5, 5e5)` N/m,
+/// `kD = (3e4, 2e4)` N·s/m. [`PdGains::paper_as_printed_si`] keeps the printed numbers in SI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PdGains {
+    /// Proportional gains `(kP1, kP2)`, N/m. Range: ≥ 0.
+    pub kp_n_per_m: [f64; 2],
+    /// Derivative gains `(kD1, kD2)`, N·s/m. Range: ≥ 0.
+    pub kd_n_s_per_m: [f64; 2],
+}
+
+impl Default for PdGains {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl PdGains {
+    /// The paper's gains read in N/mm and N·s/mm.
+    pub const fn paper() -> Self {
+        Self {
+            kp_n_per_m: [6.0e5, 5.0e5],
+            kd_n_s_per_m: [3.0e4, 2.0e4],
+        }
+    }
+
+    /// The paper's printed numbers taken literally as N/m and N·s/m (errors of centimetres).
+    pub const fn paper_as_printed_si() -> Self {
+        Self {
+            kp_n_per_m: [600.0, 500.0],
+            kd_n_s_per_m: [30.0, 20.0],
+        }
+    }
+
+    /// Checks every gain; the error names the field and value.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        non_negative("kp_n_per_m[0]", self.kp_n_per_m[0])?;
+        non_negative("kp_n_per_m[1]", self.kp_n_per_m[1])?;
+        non_negative("kd_n_s_per_m[0]", self.kd_n_s_per_m[0])?;
+        non_negative("kd_n_s_per_m[1]", self.kd_n_s_per_m[1])?;
+        Ok(())
+    }
+}
+
+/// Per-motor PD controller. A non-finite measurement gives a zero command and sets
+/// [`Signals::measurement_rejected`].
+#[derive(Clone, Copy, Debug)]
+pub struct Pd {
+    gains: PdGains,
+    limits: ForceLimits,
+    sig: Signals,
+}
+
+impl Pd {
+    /// A PD with validated gains and force limits.
+    pub fn new(gains: PdGains, limits: ForceLimits) -> Result<Self, ParamError> {
+        gains.validate()?;
+        limits.validate()?;
+        Ok(Self {
+            gains,
+            limits,
+            sig: Signals::default(),
+        })
+    }
+
+    /// The gains in use.
+    pub fn gains(&self) -> &PdGains {
+        &self.gains
+    }
+}
+
+impl Controller for Pd {
+    fn update(&mut self, _t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        let mut sig = Signals::default();
+        if !measurement_is_finite(m) || !r.pos_m.is_finite() || !r.vel_mps.is_finite() {
+            sig.measurement_rejected = true;
+            sig.u_unsat_n = [0.0; 2];
+            self.sig = sig;
+            return Command { u_n: [0.0; 2] };
+        }
+        let mut u = [0.0; 2];
+        for (i, ui) in u.iter_mut().enumerate() {
+            let e = m.x_m[i] - r.pos_m;
+            let ed = m.v_mps[i] - r.vel_mps;
+            sig.e_m[i] = e;
+            *ui = -self.gains.kp_n_per_m[i] * e - self.gains.kd_n_s_per_m[i] * ed;
+        }
+        sig.e_s_m = m.x_m[0] - m.x_m[1];
+        sig.e_x_m = 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m;
+        sig.u_unsat_n = u;
+        self.sig = sig;
+        Command {
+            u_n: self.limits.clamp(u),
+        }
+    }
+
+    fn reset(&mut self) {
+        self.sig = Signals::default();
+    }
+
+    fn signals(&self) -> Signals {
+        self.sig
+    }
+
+    fn name(&self) -> &'static str {
+        "PD"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pd_pushes_toward_reference_and_limits() {
+        let mut pd = Pd::new(PdGains::paper(), ForceLimits::default()).unwrap();
+        let m = Measurement {
+            x_m: [-1e-4, 1e-4],
+            ..Default::default()
+        };
+        let c = pd.update(0.0, &m, &RefSample::default());
+        assert!(c.u_n[0] > 0.0 && c.u_n[1] < 0.0);
+        let far = Measurement {
+            x_m: [1.0, f64::MAX],
+            ..Default::default()
+        };
+        let c = pd.update(0.0, &far, &RefSample::default());
+        assert_eq!(c.u_n, [-4000.0, -4000.0]);
+        let nan = Measurement {
+            x_m: [f64::NAN, 0.0],
+            ..Default::default()
+        };
+        let c = pd.update(0.0, &nan, &RefSample::default());
+        assert_eq!(c.u_n, [0.0, 0.0]);
+        assert!(pd.signals().measurement_rejected);
+    }
+
+    #[test]
+    fn negative_gain_is_rejected() {
+        let g = PdGains {
+            kd_n_s_per_m: [1.0, -2.0],
+            ..PdGains::paper()
+        };
+        assert_eq!(g.validate().unwrap_err().field, "kd_n_s_per_m[1]");
+    }
+}
