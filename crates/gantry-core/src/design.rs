@@ -100,27 +100,22 @@ pub fn forces(xi: &Xi, lb_m: f64, sign_width_mps: f64, s: &DesignSignals) -> Vec
 }
 
 /// Accelerations `ẏ2` of the design model for an equivalent input `v` and uncertainty `d`
-/// (N, N·m): solves `M ẏ2 = v − d − (rest)`. Non-finite on a singular `M`.
+/// (N, N·m): solves `M ẏ2 = v − d − (rest)` at the signals `s` (whose `a` is ignored).
+/// Non-finite on a singular `M`.
 pub fn accelerations(
     xi: &Xi,
     lb_m: f64,
     sign_width_mps: f64,
-    y1: Vector2<f64>,
-    y2: Vector2<f64>,
-    h_m: f64,
-    hd_mps: f64,
+    s: &DesignSignals,
     v: Vector2<f64>,
     d: Vector2<f64>,
 ) -> Vector2<f64> {
-    let s = DesignSignals {
-        y1,
-        y2,
+    let at_rest = DesignSignals {
         a: Vector2::zeros(),
-        h_m,
-        hd_mps,
+        ..*s
     };
-    let rest = forces(xi, lb_m, sign_width_mps, &s);
-    solve2(&mass_matrix(xi, lb_m, h_m), &(v - d - rest))
+    let rest = forces(xi, lb_m, sign_width_mps, &at_rest);
+    solve2(&mass_matrix(xi, lb_m, s.h_m), &(v - d - rest))
 }
 
 /// `P = [[½, ½], [−1/L_b, 1/L_b]]`: motor coordinates to beam coordinates.

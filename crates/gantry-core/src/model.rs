@@ -190,11 +190,7 @@ pub fn bias_forces(p: &PlantParams, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vect
 /// `F = (F1, F2)` (N) and the end-effector force `F_h` (N).
 #[inline]
 pub fn generalized_forces(p: &PlantParams, f_n: [f64; 2], f_h_n: f64) -> Vector3<f64> {
-    Vector3::new(
-        f_n[0] + f_n[1],
-        0.5 * p.lb_m * (f_n[1] - f_n[0]),
-        f_h_n,
-    )
+    Vector3::new(f_n[0] + f_n[1], 0.5 * p.lb_m * (f_n[1] - f_n[0]), f_h_n)
 }
 
 /// Generalized accelerations of the full nonlinear plant for a state and inputs.

@@ -155,7 +155,10 @@ impl ForceLimits {
 
     /// Clamps a force command to `±peak`; NaN becomes 0 N (a safe stop), ±∞ the limit.
     pub fn clamp(&self, u: [f64; 2]) -> [f64; 2] {
-        [clamp_sym(u[0], self.peak_n[0]), clamp_sym(u[1], self.peak_n[1])]
+        [
+            clamp_sym(u[0], self.peak_n[0]),
+            clamp_sym(u[1], self.peak_n[1]),
+        ]
     }
 }
 

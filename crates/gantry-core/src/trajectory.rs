@@ -60,7 +60,11 @@ impl RampedSine {
         let (g, g1, g2) = if self.ramp_s > 0.0 {
             let tau2 = self.ramp_s * self.ramp_s;
             let e = libm::exp(-t * t / (2.0 * tau2));
-            (1.0 - e, t / tau2 * e, (1.0 / tau2 - t * t / (tau2 * tau2)) * e)
+            (
+                1.0 - e,
+                t / tau2 * e,
+                (1.0 / tau2 - t * t / (tau2 * tau2)) * e,
+            )
         } else {
             (1.0, 0.0, 0.0)
         };
@@ -132,9 +136,8 @@ impl PointToPoint {
         let seg_s = [tj, tc, tj, tv, tj, tc, tj];
         let jerks = [jm, 0.0, -jm, 0.0, -jm, 0.0, jm];
         let mut knots = [[0.0; 3]; 8];
-        for i in 0..7 {
+        for (i, (&t, &j)) in seg_s.iter().zip(jerks.iter()).enumerate() {
             let [p, v, a] = knots[i];
-            let (t, j) = (seg_s[i], jerks[i]);
             knots[i + 1] = [
                 p + v * t + a * t * t / 2.0 + j * t * t * t / 6.0,
                 v + a * t + j * t * t / 2.0,
@@ -165,10 +168,10 @@ impl PointToPoint {
                 ..RefSample::default()
             };
         }
-        for i in 0..7 {
-            if tau <= self.seg_s[i] {
+        for (i, (&seg, &sj)) in self.seg_s.iter().zip(jerks.iter()).enumerate() {
+            if tau <= seg {
                 let [p, v, a] = self.knots[i];
-                let j = jerks[i] * self.jerk;
+                let j = sj * self.jerk;
                 let pp = p + v * tau + a * tau * tau / 2.0 + j * tau * tau * tau / 6.0;
                 let vv = v + a * tau + j * tau * tau / 2.0;
                 let aa = a + j * tau;
@@ -178,7 +181,7 @@ impl PointToPoint {
                     acc_mps2: self.dir * aa,
                 };
             }
-            tau -= self.seg_s[i];
+            tau -= seg;
         }
         RefSample {
             pos_m: self.start_m + self.dir * self.knots[7][0],
@@ -188,6 +191,8 @@ impl PointToPoint {
 }
 
 /// A reference trajectory.
+// Boxing the large variant is not an option in an allocation-free core; 300 bytes is fine.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Trajectory {
     /// A constant position, m.
@@ -231,8 +236,14 @@ mod tests {
         while t < t1 {
             let s = tr.eval(t);
             let (sp, sm) = (tr.eval(t + h), tr.eval(t - h));
-            assert!((s.vel_mps - (sp.pos_m - sm.pos_m) / (2.0 * h)).abs() < 1e-6, "vel at {t}");
-            assert!((s.acc_mps2 - (sp.vel_mps - sm.vel_mps) / (2.0 * h)).abs() < 1e-4, "acc at {t}");
+            assert!(
+                (s.vel_mps - (sp.pos_m - sm.pos_m) / (2.0 * h)).abs() < 1e-6,
+                "vel at {t}"
+            );
+            assert!(
+                (s.acc_mps2 - (sp.vel_mps - sm.vel_mps) / (2.0 * h)).abs() < 1e-4,
+                "acc at {t}"
+            );
             t += 0.0137;
         }
     }
@@ -242,9 +253,17 @@ mod tests {
         for t in [0.0, 0.3, 1.0, 2.7, 13.1] {
             let s1 = Trajectory::S1.eval(t).pos_m;
             let e = libm::exp(-t * t / 2.0);
-            assert_relative_eq!(s1, 0.2 * libm::sin(core::f64::consts::PI * t) * (1.0 - e), epsilon = 1e-15);
+            assert_relative_eq!(
+                s1,
+                0.2 * libm::sin(core::f64::consts::PI * t) * (1.0 - e),
+                epsilon = 1e-15
+            );
             let s2 = Trajectory::S2.eval(t).pos_m;
-            assert_relative_eq!(s2, 0.04 * libm::sin(4.0 * core::f64::consts::PI * t) * (1.0 - e), epsilon = 1e-15);
+            assert_relative_eq!(
+                s2,
+                0.04 * libm::sin(4.0 * core::f64::consts::PI * t) * (1.0 - e),
+                epsilon = 1e-15
+            );
         }
         check_derivatives(&Trajectory::S1, 0.0, 5.0);
         check_derivatives(&Trajectory::S2, 0.0, 5.0);
@@ -252,7 +271,11 @@ mod tests {
 
     #[test]
     fn point_to_point_reaches_target_within_limits() {
-        for (d, v, a, j) in [(0.3, 0.5, 3.0, 50.0), (-0.01, 0.5, 3.0, 50.0), (0.05, 1.0, 20.0, 100.0)] {
+        for (d, v, a, j) in [
+            (0.3, 0.5, 3.0, 50.0),
+            (-0.01, 0.5, 3.0, 50.0),
+            (0.05, 1.0, 20.0, 100.0),
+        ] {
             let p = PointToPoint::new(0.1, d, 0.5, v, a, j).unwrap();
             let tr = Trajectory::PointToPoint(p);
             let end = tr.eval(0.5 + p.duration_s() + 1.0);
