@@ -1,1 +1,39 @@
+//! # gantry-sim
+//!
+//! Sampled-data simulator of an H-type gantry stage, run the way the bench runs: the controller
+//! is sampled at `Ts` (integer ticks `t = k·Ts`), its command is saturated, optionally delayed
+//! one sample and held (ZOH) while the nonlinear plant of [`gantry_core::model`] is integrated
+//! by fixed-step RK4 sub-steps. Sensors model 1 µm encoders, optional seeded noise and a
+//! filtered finite-difference velocity; an ideal option reads the true state.
+//!
+//! ```
+//! use gantry_core::control::{Pd, PdGains};
+//! use gantry_sim::{run_closed_loop, Metrics, SimConfig};
+//!
+//! let cfg = SimConfig { duration_s: 1.0, ..SimConfig::default() }; // paper bench, S1
+//! let mut pd = Pd::new(PdGains::paper(), cfg.limits).unwrap();
+//! let log = run_closed_loop(&cfg, &mut pd).unwrap();
+//! let m = Metrics::compute(&log, 0.0, 1.0).unwrap();
+//! assert!(m.e_x.max_abs < 1e-3);
+//! ```
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
 
+pub mod config;
+pub mod engine;
+pub mod error;
+pub mod integrator;
+pub mod log;
+pub mod metrics;
+pub mod profile;
+pub mod sensors;
+
+pub use config::{
+    EndEffectorMotion, InitialConditions, SanityLimits, SensorConfig, SimConfig, VelocityFilter,
+    DEFAULT_H_M, DEFAULT_RESOLUTION_M, DEFAULT_SUBSTEPS, DEFAULT_TS_S, DEFAULT_VELOCITY_CUTOFF_HZ,
+};
+pub use engine::{run_closed_loop, run_open_loop, simulate, Drive};
+pub use error::{ConfigError, Divergence, MetricsError, SimError, TableError};
+pub use log::{Sample, SimLog, CSV_HEADER};
+pub use metrics::{ErrorStats, ForceStats, Metrics, MetricsOptions};
+pub use profile::{Disturbance, ForceProfile, ForceTable, OpenLoop};

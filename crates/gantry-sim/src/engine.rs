@@ -1,0 +1,302 @@
+//! The sampled-data loop: sensors and controller at `t_k = k·Ts`, command held (ZOH) and
+//! optionally delayed one sample, plant integrated by RK4 sub-steps between samples.
+
+use gantry_core::control::{Controller, Signals};
+use gantry_core::model::{
+    accelerations, motor_from_beam, EndEffectorInput, PlantInputs, PlantState,
+};
+use gantry_core::params::PlantParams;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64Mcg;
+
+use crate::config::{EndEffectorMotion, SimConfig};
+use crate::error::{Divergence, SimError};
+use crate::integrator::{rk4_step_with_k1, N_STATE};
+use crate::log::{Sample, SimLog};
+use crate::profile::{Disturbance, OpenLoop};
+use crate::sensors::Sensors;
+
+/// What drives the motors.
+pub enum Drive<'a> {
+    /// Closed loop: the controller is reset, then updated once per sample.
+    Closed(&'a mut dyn Controller),
+    /// Open loop: given forces, sampled and held at each tick.
+    Open(&'a OpenLoop),
+}
+
+/// Runs a closed-loop simulation: `ctrl` is reset, then sampled at `Ts` against the plant.
+///
+/// Returns the full log, or [`SimError::Diverged`] carrying the log up to the divergence.
+pub fn run_closed_loop(cfg: &SimConfig, ctrl: &mut dyn Controller) -> Result<SimLog, SimError> {
+    simulate(cfg, Drive::Closed(ctrl))
+}
+
+/// Runs an open-loop simulation with the given motor forces (saturated by `cfg.limits`).
+pub fn run_open_loop(cfg: &SimConfig, forces: &OpenLoop) -> Result<SimLog, SimError> {
+    simulate(cfg, Drive::Open(forces))
+}
+
+/// Held or continuous disturbance generator of one motor.
+struct DistGen {
+    kind: Disturbance,
+    rng: Pcg64Mcg,
+    a: f64,
+    b: f64,
+    y: f64,
+}
+
+impl DistGen {
+    fn new(kind: Disturbance, ts_s: f64) -> Self {
+        let (rng, a, b, y) = match kind {
+            Disturbance::Random {
+                std_n,
+                bandwidth_hz,
+                seed,
+            } => {
+                let a = (-2.0 * std::f64::consts::PI * bandwidth_hz * ts_s).exp();
+                let mut rng = Pcg64Mcg::seed_from_u64(seed);
+                let z: f64 = StandardNormal.sample(&mut rng);
+                // AR(1) with stationary variance std²: y ← a·y + √(1−a²)·std·w.
+                (rng, a, (1.0 - a * a).sqrt() * std_n, std_n * z)
+            }
+            _ => (Pcg64Mcg::seed_from_u64(0), 0.0, 0.0, 0.0),
+        };
+        Self { kind, rng, a, b, y }
+    }
+
+    #[inline]
+    fn at(&self, t_s: f64) -> f64 {
+        match self.kind {
+            Disturbance::None => 0.0,
+            Disturbance::Profile(p) => p.eval(t_s),
+            Disturbance::Random { .. } => self.y,
+        }
+    }
+
+    /// Moves the held random value to the next sample.
+    #[inline]
+    fn advance(&mut self) {
+        if let Disturbance::Random { .. } = self.kind {
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            self.y = self.a * self.y + self.b * z;
+        }
+    }
+}
+
+#[inline]
+fn end_effector_at(ee: &EndEffectorMotion, t_s: f64) -> EndEffectorInput {
+    match ee {
+        EndEffectorMotion::Prescribed(tr) => {
+            let r = tr.eval(t_s);
+            EndEffectorInput::Prescribed {
+                h_m: r.pos_m,
+                hd_mps: r.vel_mps,
+                hdd_mps2: r.acc_mps2,
+            }
+        }
+        EndEffectorMotion::Force(p) => EndEffectorInput::Force {
+            force_n: p.eval(t_s),
+        },
+    }
+}
+
+/// Flat-state derivative from the plant's accelerations (avoids a second solve).
+#[inline]
+fn derivative(p: &PlantParams, s: &[f64; N_STATE], inp: &PlantInputs) -> ([f64; N_STATE], f64) {
+    let a = accelerations(p, &PlantState::from_array(s), inp);
+    let hd = match inp.end_effector {
+        EndEffectorInput::Prescribed { hd_mps, .. } => hd_mps,
+        EndEffectorInput::Force { .. } => s[5],
+    };
+    (
+        [s[3], s[4], hd, a.qdd[0], a.qdd[1], a.qdd[2]],
+        a.end_effector_force_n,
+    )
+}
+
+const STATE_NAMES: [&str; N_STATE] = ["x", "theta", "h", "xd", "thetad", "hd"];
+
+fn diverged(signal: &'static str, t_s: f64, value: f64, limit: f64, log: SimLog) -> SimError {
+    SimError::Diverged(Box::new(Divergence {
+        signal,
+        t_s,
+        value,
+        limit,
+        log,
+    }))
+}
+
+/// Checks the state at a sample against non-finiteness and the sanity limits.
+fn check_state(cfg: &SimConfig, s: &[f64; N_STATE]) -> Option<(&'static str, f64, f64)> {
+    for (v, name) in s.iter().zip(STATE_NAMES) {
+        if !v.is_finite() {
+            return Some((name, *v, f64::INFINITY));
+        }
+    }
+    let lb = cfg.plant.lb_m;
+    let sl = &cfg.sanity;
+    let x = motor_from_beam(lb, s[0], s[1]);
+    let v = motor_from_beam(lb, s[3], s[4]);
+    let checks = [
+        ("x1", x[0], sl.max_abs_position_m),
+        ("x2", x[1], sl.max_abs_position_m),
+        ("theta", s[1], sl.max_abs_skew_m / lb),
+        ("h", s[2], sl.max_abs_h_m),
+        ("v1", v[0], sl.max_abs_velocity_mps),
+        ("v2", v[1], sl.max_abs_velocity_mps),
+    ];
+    checks.into_iter().find(|&(_, val, lim)| val.abs() > lim)
+}
+
+/// Runs one simulation. See [`run_closed_loop`] and [`run_open_loop`].
+///
+/// Per sample `k` (at `t_k = k·Ts`, computed from the integer `k`): impose `h(t_k)` if
+/// prescribed; check the state; measure; compute the command (controller or open-loop
+/// table); saturate; delay by one sample if configured; log; then integrate `substeps` RK4
+/// steps over `[t_k, t_{k+1})` with the command held. Disturbance profiles and `h(t)` are
+/// evaluated at every RK4 stage; random disturbances are held per sample.
+pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
+    cfg.validate()?;
+    if let Drive::Open(o) = &drive {
+        o.validate()?;
+    }
+    let p = cfg.plant;
+    let lb = p.lb_m;
+    let ts = cfg.ts_s;
+    let n = cfg.n_intervals();
+    let m = cfg.substeps;
+    let h_sub = ts / f64::from(m);
+    let mut drive = drive;
+    let name = match &mut drive {
+        Drive::Closed(c) => {
+            c.reset();
+            c.name()
+        }
+        Drive::Open(_) => "open-loop",
+    };
+    let mut log = SimLog::with_capacity(ts, name, (n + 1) as usize);
+    let ic = &cfg.initial;
+    let mut s: [f64; N_STATE] = [
+        ic.x_m,
+        ic.skew_m / lb,
+        ic.h_m,
+        ic.xd_mps,
+        ic.skew_rate_mps / lb,
+        ic.hd_mps,
+    ];
+    let mut sensors = Sensors::new(&cfg.sensors, ts);
+    let mut dist = [
+        DistGen::new(cfg.disturbance[0], ts),
+        DistGen::new(cfg.disturbance[1], ts),
+    ];
+    let mut pending = [0.0; 2];
+
+    for k in 0..=n {
+        let t = k as f64 * ts;
+        let ee = end_effector_at(&cfg.end_effector, t);
+        // A prescribed h(t) is re-imposed at every sample, so its integration drift never builds up.
+        if let EndEffectorInput::Prescribed { h_m, hd_mps, .. } = ee {
+            s[2] = h_m;
+            s[5] = hd_mps;
+        }
+        if let Some((sig, v, lim)) = check_state(cfg, &s) {
+            return Err(diverged(sig, t, v, lim, log));
+        }
+        let r = cfg.reference.eval(t);
+        let meas = sensors.measure(&s, lb);
+        let (cmd, sig) = match &mut drive {
+            Drive::Closed(c) => {
+                let u = c.update(t, &meas, &r).u_n;
+                (u, c.signals())
+            }
+            Drive::Open(o) => {
+                let u = o.eval(t);
+                let sig = Signals {
+                    u_unsat_n: u,
+                    ..Signals::default()
+                };
+                (u, sig)
+            }
+        };
+        for (i, name) in ["u1", "u2"].into_iter().enumerate() {
+            if !cmd[i].is_finite() {
+                return Err(diverged(name, t, cmd[i], f64::INFINITY, log));
+            }
+        }
+        let sat = cfg.limits.clamp(cmd);
+        let applied = if cfg.computation_delay {
+            core::mem::replace(&mut pending, sat)
+        } else {
+            sat
+        };
+        let d = [dist[0].at(t), dist[1].at(t)];
+        let inp0 = PlantInputs {
+            motor_force_n: applied,
+            disturbance_n: d,
+            end_effector: ee,
+        };
+        let (k1, f_h) = derivative(&p, &s, &inp0);
+        for (v, name) in k1[3..].iter().zip(["xdd", "thetadd", "hdd"]) {
+            if !v.is_finite() {
+                return Err(diverged(name, t, *v, f64::INFINITY, log));
+            }
+        }
+        let x = motor_from_beam(lb, s[0], s[1]);
+        let v = motor_from_beam(lb, s[3], s[4]);
+        log.samples.push(Sample {
+            t,
+            x1: x[0],
+            x2: x[1],
+            x: s[0],
+            theta: s[1],
+            h: s[2],
+            v1: v[0],
+            v2: v[1],
+            x_ref: r.pos_m,
+            v_ref: r.vel_mps,
+            e_s: x[0] - x[1],
+            e_x: 0.5 * (x[0] + x[1]) - r.pos_m,
+            u1: applied[0],
+            u2: applied[1],
+            x1_meas: meas.x_m[0],
+            x2_meas: meas.x_m[1],
+            v1_est: meas.v_mps[0],
+            v2_est: meas.v_mps[1],
+            u1_unsat: sig.u_unsat_n[0],
+            u2_unsat: sig.u_unsat_n[1],
+            d1: d[0],
+            d2: d[1],
+            f_h,
+            lyapunov: sig.lyapunov,
+            lambda: sig.lambda_per_s,
+            xi_hat: sig.xi_hat,
+        });
+        if k == n {
+            break;
+        }
+        let mut f = |tt: f64, y: &[f64; N_STATE]| {
+            let inp = PlantInputs {
+                motor_force_n: applied,
+                disturbance_n: [dist[0].at(tt), dist[1].at(tt)],
+                end_effector: end_effector_at(&cfg.end_effector, tt),
+            };
+            derivative(&p, y, &inp).0
+        };
+        let mut k1_j = k1;
+        for j in 0..m {
+            let tj = t + f64::from(j) * h_sub;
+            if j > 0 {
+                k1_j = f(tj, &s);
+            }
+            s = rk4_step_with_k1(&mut f, tj, h_sub, &s, &k1_j);
+            if let Some(bad) = s.iter().position(|v| !v.is_finite()) {
+                let te = tj + h_sub;
+                return Err(diverged(STATE_NAMES[bad], te, s[bad], f64::INFINITY, log));
+            }
+        }
+        dist[0].advance();
+        dist[1].advance();
+    }
+    Ok(log)
+}
