@@ -1,1 +1,72 @@
-fn main(){}
+//! Cost of one `update()` of each controller (criterion). Run with
+//! `cargo bench -p gantry-core --bench core`.
+//!
+//! Each iteration feeds a plausible, changing measurement on the S1 reference (so the guard,
+//! the regressor and the adaptation do their real work) and advances the sample index.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gantry_core::control::{
+    Arscr, ArscrParams, Ccc, CccGains, Controller, MasterSlave, Measurement, Pd, PdGains,
+};
+use gantry_core::trajectory::{RefSample, Trajectory};
+use gantry_core::ForceLimits;
+
+/// 4096 precomputed samples of S1 with a small tracking error, so the benchmark measures the
+/// controller and not the reference's `sin`/`exp`.
+fn inputs() -> Vec<(f64, Measurement, RefSample)> {
+    (0..4096)
+        .map(|k| {
+            let t = 2.0 + f64::from(k) * 5e-4;
+            let r = Trajectory::S1.eval(t);
+            let e = 5e-6 * libm::sin(37.0 * t);
+            let m = Measurement {
+                x_m: [r.pos_m + e, r.pos_m - e],
+                v_mps: [r.vel_mps + 1e-3, r.vel_mps - 1e-3],
+                h_m: 0.1,
+                hd_mps: 0.0,
+            };
+            (t, m, r)
+        })
+        .collect()
+}
+
+fn bench_one(c: &mut Criterion, name: &str, ctrl: &mut dyn Controller) {
+    let data = inputs();
+    let mut k = 0usize;
+    c.bench_function(&format!("update/{name}"), |b| {
+        b.iter(|| {
+            let (t, m, r) = &data[k & 4095];
+            if k & 4095 == 4095 {
+                ctrl.reset();
+            }
+            k += 1;
+            black_box(ctrl.update(black_box(*t), black_box(m), black_box(r)))
+        })
+    });
+}
+
+fn controllers(c: &mut Criterion) {
+    let lim = ForceLimits::default();
+    bench_one(c, "PD", &mut Pd::new(PdGains::paper(), lim).unwrap());
+    bench_one(c, "CCC", &mut Ccc::new(CccGains::paper(), lim).unwrap());
+    bench_one(
+        c,
+        "master-slave",
+        &mut MasterSlave::new(PdGains::paper(), lim).unwrap(),
+    );
+    bench_one(
+        c,
+        "RSCR",
+        &mut Arscr::rscr(ArscrParams::bench(), lim).unwrap(),
+    );
+    bench_one(
+        c,
+        "ARSCR",
+        &mut Arscr::new(ArscrParams::bench(), lim).unwrap(),
+    );
+}
+
+criterion_group!(benches, controllers);
+criterion_main!(benches);

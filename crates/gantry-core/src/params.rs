@@ -71,6 +71,32 @@ impl PlantParams {
         }
     }
 
+    /// The "true bench" of the paper experiment: the plant the controllers meet in the paper's
+    /// S1/S2 runs, as opposed to Table 2 (the identified values, which are also ARSCR's `ξ0`).
+    ///
+    /// The paper says its `ξ0` (= Table 2) was "far from the real values", so the real stage
+    /// cannot be exactly Table 2. The masses were "measured directly" and are kept. The friction
+    /// was "determined by the identification process" and the stiffness "by structural finite
+    /// element analysis" — the two least certain entries, and the ones whose printed bounds are
+    /// widest (Coulomb up to 450 N). The true bench therefore has, all inside `[ξmin, ξmax]`:
+    ///
+    /// - Coulomb friction `A = (180, 110) N` instead of (50, 65.4): cable chains, bearing preload
+    ///   and seals of a real linear-motor stage, and unequal between the two sides (motor 1
+    ///   carries the cable chain), so the error also loads the synchronous mode;
+    /// - viscous friction `B = (90, 85) N·s/m` instead of (73.03, 70.95);
+    /// - `kr = 9 500 N·m/rad` instead of 11 133.4 (pinned joints are softer than the FEA beam).
+    ///
+    /// Everything else is [`PlantParams::paper`]. This is a property of the scenario, not of the
+    /// plant default, which stays Table 2.
+    pub const fn paper_true_bench() -> Self {
+        Self {
+            viscous_n_s_per_m: [90.0, 85.0],
+            coulomb_n: [180.0, 110.0],
+            kr_nm_per_rad: 9_500.0,
+            ..Self::paper()
+        }
+    }
+
     /// Checks every field; the error names the first offending field and its value.
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("m1_kg", self.m1_kg)?;

@@ -5,9 +5,19 @@
 //! clock and never panics: a non-finite or absurd measurement gives a finite, force-limited
 //! command (see each controller's docs for what it does then).
 
+pub mod arscr;
+pub mod ccc;
+pub mod guard;
+pub mod master_slave;
 pub mod pd;
+pub mod projection;
 
+pub use arscr::{Arscr, ArscrParams};
+pub use ccc::{Ccc, CccGains};
+pub use guard::{GuardParams, MeasurementGuard};
+pub use master_slave::MasterSlave;
 pub use pd::{Pd, PdGains};
+pub use projection::BoxProjection;
 
 use crate::trajectory::RefSample;
 
@@ -53,8 +63,15 @@ pub struct Signals {
     pub lambda_per_s: f64,
     /// Command before saturation `(u1, u2)`, N.
     pub u_unsat_n: [f64; 2],
-    /// True when the last measurement was rejected as non-finite or implausible.
+    /// True when the last measurement was rejected as non-finite or implausible
+    /// (see [`guard`]).
     pub measurement_rejected: bool,
+    /// ARSCR/RSCR: gain of the nonlinear robust feedback actually applied, `v_s2,i = −g_i·z2,i`,
+    /// in (N·s/m, N·m·s/rad): `min(h_i²/(2ε), cap_i)`.
+    pub robust_gain: [f64; 2],
+    /// ARSCR/RSCR: the `ε` (W) for which inequality (27) holds with the gain actually applied,
+    /// `Σ h_i²/(4·g_i)`; equals the parameter `ε` while no gain is capped.
+    pub epsilon_eff_w: f64,
 }
 
 impl Default for Signals {
@@ -70,6 +87,8 @@ impl Default for Signals {
             lambda_per_s: f64::NAN,
             u_unsat_n: [f64::NAN; 2],
             measurement_rejected: false,
+            robust_gain: [f64::NAN; 2],
+            epsilon_eff_w: f64::NAN,
         }
     }
 }
@@ -92,4 +111,91 @@ pub fn measurement_is_finite(m: &Measurement) -> bool {
     m.x_m.iter().chain(m.v_mps.iter()).all(|v| v.is_finite())
         && m.h_m.is_finite()
         && m.hd_mps.is_finite()
+}
+
+/// Any of the five controllers, without allocation (`Box<dyn Controller>` needs `alloc`).
+/// The variants differ in size (ARSCR carries its estimate and bounds); boxing them would need
+/// `alloc`, so the size difference is accepted.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+pub enum AnyController {
+    /// Per-motor PD.
+    Pd(Pd),
+    /// Cross-coupled control.
+    Ccc(Ccc),
+    /// Master-slave PD.
+    MasterSlave(MasterSlave),
+    /// ARSCR, or RSCR when its adaptation is off.
+    Arscr(Arscr),
+}
+
+impl AnyController {
+    fn inner(&self) -> &dyn Controller {
+        match self {
+            Self::Pd(c) => c,
+            Self::Ccc(c) => c,
+            Self::MasterSlave(c) => c,
+            Self::Arscr(c) => c,
+        }
+    }
+
+    fn inner_mut(&mut self) -> &mut dyn Controller {
+        match self {
+            Self::Pd(c) => c,
+            Self::Ccc(c) => c,
+            Self::MasterSlave(c) => c,
+            Self::Arscr(c) => c,
+        }
+    }
+}
+
+impl Controller for AnyController {
+    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        self.inner_mut().update(t_s, m, r)
+    }
+    fn reset(&mut self) {
+        self.inner_mut().reset()
+    }
+    fn signals(&self) -> Signals {
+        self.inner().signals()
+    }
+    fn name(&self) -> &'static str {
+        self.inner().name()
+    }
+}
+
+impl From<Pd> for AnyController {
+    fn from(c: Pd) -> Self {
+        Self::Pd(c)
+    }
+}
+impl From<Ccc> for AnyController {
+    fn from(c: Ccc) -> Self {
+        Self::Ccc(c)
+    }
+}
+impl From<MasterSlave> for AnyController {
+    fn from(c: MasterSlave) -> Self {
+        Self::MasterSlave(c)
+    }
+}
+impl From<Arscr> for AnyController {
+    fn from(c: Arscr) -> Self {
+        Self::Arscr(c)
+    }
+}
+
+/// Signals of a rejected sample: everything NaN except the flag and the command sent.
+pub(crate) fn rejected_signals(u_n: [f64; 2]) -> Signals {
+    Signals {
+        measurement_rejected: true,
+        u_unsat_n: u_n,
+        ..Signals::default()
+    }
+}
+
+/// Limits a command; anything non-finite becomes 0 N (see [`crate::params::clamp_sym`]).
+#[inline]
+pub(crate) fn limit(limits: &crate::params::ForceLimits, u: [f64; 2]) -> [f64; 2] {
+    limits.clamp(u)
 }

@@ -1,7 +1,8 @@
 //! Independent PD per motor (Section 4.2): each motor tracks `x_d` on its own,
 //! `u_i = kP_i·(x_d − x_i) + kD_i·(ẋ_d − ẋ_i)`.
 
-use super::{measurement_is_finite, Command, Controller, Measurement, Signals};
+use super::guard::{GuardParams, MeasurementGuard};
+use super::{limit, rejected_signals, Command, Controller, Measurement, Signals};
 use crate::error::ParamError;
 use crate::params::{non_negative, ForceLimits};
 use crate::trajectory::RefSample;
@@ -52,12 +53,16 @@ impl PdGains {
     }
 }
 
-/// Per-motor PD controller. A non-finite measurement gives a zero command and sets
-/// [`Signals::measurement_rejected`].
+/// Per-motor PD controller.
+///
+/// A measurement the [`super::guard`] rejects (non-finite, implausible, a jump the force limit
+/// cannot explain) sets [`Signals::measurement_rejected`] and returns the guard's fallback: the
+/// last good command for a couple of samples, then zero.
 #[derive(Clone, Copy, Debug)]
 pub struct Pd {
     gains: PdGains,
     limits: ForceLimits,
+    guard: MeasurementGuard,
     sig: Signals,
 }
 
@@ -69,8 +74,15 @@ impl Pd {
         Ok(Self {
             gains,
             limits,
+            guard: MeasurementGuard::default(),
             sig: Signals::default(),
         })
+    }
+
+    /// The same controller with other measurement-guard thresholds.
+    pub fn with_guard(mut self, g: GuardParams) -> Result<Self, ParamError> {
+        self.guard = MeasurementGuard::new(g)?;
+        Ok(self)
     }
 
     /// The gains in use.
@@ -80,14 +92,13 @@ impl Pd {
 }
 
 impl Controller for Pd {
-    fn update(&mut self, _t_s: f64, m: &Measurement, r: &RefSample) -> Command {
-        let mut sig = Signals::default();
-        if !measurement_is_finite(m) || !r.pos_m.is_finite() || !r.vel_mps.is_finite() {
-            sig.measurement_rejected = true;
-            sig.u_unsat_n = [0.0; 2];
-            self.sig = sig;
-            return Command { u_n: [0.0; 2] };
+    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        if !self.guard.check(t_s, m, r) {
+            let u = self.guard.fallback();
+            self.sig = rejected_signals(u);
+            return Command { u_n: u };
         }
+        let mut sig = Signals::default();
         let mut u = [0.0; 2];
         for (i, ui) in u.iter_mut().enumerate() {
             let e = m.x_m[i] - r.pos_m;
@@ -99,12 +110,13 @@ impl Controller for Pd {
         sig.e_x_m = 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m;
         sig.u_unsat_n = u;
         self.sig = sig;
-        Command {
-            u_n: self.limits.clamp(u),
-        }
+        let u_n = limit(&self.limits, u);
+        self.guard.record_command(u_n);
+        Command { u_n }
     }
 
     fn reset(&mut self) {
+        self.guard.reset();
         self.sig = Signals::default();
     }
 
@@ -131,18 +143,29 @@ mod tests {
         let c = pd.update(0.0, &m, &RefSample::default());
         assert!(c.u_n[0] > 0.0 && c.u_n[1] < 0.0);
         let far = Measurement {
-            x_m: [1.0, f64::MAX],
+            x_m: [1.0, 1.005],
             ..Default::default()
         };
+        pd.reset();
         let c = pd.update(0.0, &far, &RefSample::default());
         assert_eq!(c.u_n, [-4000.0, -4000.0]);
         let nan = Measurement {
             x_m: [f64::NAN, 0.0],
             ..Default::default()
         };
-        let c = pd.update(0.0, &nan, &RefSample::default());
-        assert_eq!(c.u_n, [0.0, 0.0]);
+        // A glitch holds the last good command for `hold_samples` samples, then zero.
+        let c = pd.update(5e-4, &nan, &RefSample::default());
+        assert_eq!(c.u_n, [-4000.0, -4000.0]);
         assert!(pd.signals().measurement_rejected);
+        pd.update(1e-3, &nan, &RefSample::default());
+        let c = pd.update(1.5e-3, &nan, &RefSample::default());
+        assert_eq!(c.u_n, [0.0, 0.0]);
+        let wild = Measurement {
+            x_m: [1.0, f64::MAX],
+            ..Default::default()
+        };
+        let c = pd.update(2e-3, &wild, &RefSample::default());
+        assert_eq!(c.u_n, [0.0, 0.0]);
     }
 
     #[test]

@@ -1,0 +1,606 @@
+//! ARSCR — adaptive robust synchronous control on the rigid-assumed model (Section 3) — and
+//! RSCR, the same law with the adaptation switched off (the estimate held at `ξ0`).
+//!
+//! # The law (paper equations, errata 7–11 of `DESIGN.md` applied)
+//!
+//! Beam coordinates from the encoders: `y1 = x_θ = P·x_L = ((x1+x2)/2, (x2−x1)/L_b)`,
+//! `y2 = P·ẋ_L`; reference `x_θd = (x_d, 0)`.
+//!
+//! ```text
+//! z1 = x_θ − x_θd                                   (15)
+//! z2 = ż1 + K1·z1 = y2 − y2eq,   y2eq = ẏ1d − K1·z1
+//! a  = ẏ2eq = ÿ1d − K1·(y2 − ẏ1d)                   (erratum 7)
+//! Ξᵀ = regressor(y1, y2, a, h, ḣ)                   (2×9, crate::design::regressor)
+//! v_a  = Ξᵀ·ξ̂                                       (24)
+//! v_s1 = −K2·z2                                     (25)
+//! v_s2,i = −g_i·z2,i,  g_i = min(h_i²/(2ε), cap_i)  (28, element-wise, erratum 11)
+//! h_i  = ‖Ξ_i‖·‖ξ_M‖ + δ_d,i,  ξ_M = ξmax − ξmin    (Appendix A)
+//! v = v_a + v_s1 + v_s2,   u = Pᵀ·v, then ±peak saturation   (23, erratum 9)
+//! ξ̂̇ = Proj(Γ·τ),  τ = −Ξ·z2                        (20, 30)
+//! ```
+//!
+//! `Ξ_i` is the i-th column of `Ξ` (9×2), i.e. the i-th row of the regressor.
+//!
+//! **Sign of the adaptation, re-derived.** With the model `Ξᵀ(a = ẏ2)·ξ = v − d` one gets
+//! `M·ż2 = v − Ξᵀξ − d` (16), so with `v_a = Ξᵀξ̂`:
+//! `M·ż2 = Ξᵀξ̃ − K2·z2 + v_s2 − d`, `ξ̃ = ξ̂ − ξ`. For
+//! `V_θ = ½z1ᵀMz1 + ½z2ᵀMz2 + ½ξ̃ᵀΓ⁻¹ξ̃`,
+//! `V̇_θ = −zᵀΛ2z + z2ᵀ(v_s2 − d) + z2ᵀΞᵀξ̃ + ξ̃ᵀΓ⁻¹ξ̂̇`, and the cross term cancels iff
+//! `ξ̂̇ = −Γ·Ξ·z2`, i.e. `τ = −Ξz2` (30). Intuition: a mass estimate too low leaves the
+//! acceleration under-compensated, `z2` lags (negative while `a > 0`), and `−γ·a·z2 > 0`
+//! raises the estimate. A unit test and `tests/controllers.rs` check this direction.
+//!
+//! **Discrete time.** The law is evaluated once per sample `Ts`, its command held (ZOH); the
+//! adaptation is a forward-Euler step through [`BoxProjection::step`], which keeps `ξ̂` inside
+//! `[ξmin, ξmax]` for any input. The state-dependent gain `h_i²/(2ε)` grows without bound with
+//! the regressor (‖ξ_M‖ ≈ 7 000 is dominated by `kr`), while a sampled loop
+//! `M·ż2 = −G·z2` held over `Ts` has the per-sample pole `1 − Ts·G/M`: stable only for
+//! `Ts·G/M < 2`, and the bench's velocity estimate (finite difference + low-pass) adds lag that
+//! shrinks that limit. So the total `z2` gain is capped:
+//! `K2,i + g_i ≤ κ·M_ii(ξmin, h)/Ts`, with `κ =` [`ArscrParams::loop_gain_cap`]. Using the masses
+//! of `ξmin` makes the cap hold for every plant inside the bounds. With the gain capped,
+//! inequality (27) still holds with `ε_eff = Σ h_i²/(4·g_i) ≥ ε` (reported in
+//! [`Signals::epsilon_eff_w`]): the robust term keeps `z2ᵀv_s2 ≤ 0` (26) and Theorem 1's bound
+//! holds with `ε_eff` in place of `ε`.
+//!
+//! **Saturation.** While a motor command saturates, the error is not caused by the parameter
+//! error, so (by default) the adaptation is frozen for that sample
+//! ([`ArscrParams::freeze_adaptation_when_saturated`]).
+//!
+//! **Reported.** `V = ½z1ᵀM̂z1 + ½z2ᵀM̂z2` (29) and `λ = 2σmin(Λ2)/σmax(M̂)` (Theorem 1) with
+//! `M̂ = M(ξ̂, h)`, the controller's current estimate of the mass matrix (the true `M` is unknown
+//! to the controller; a test recomputes both with the true `M` from `z1`, `z2`). `Λ2` is
+//! symmetrised: `zᵀΛ2z` only sees its symmetric part.
+//!
+//! **Bad measurements.** See [`super::guard`]: a rejected sample touches no state (no NaN can
+//! reach `ξ̂`) and returns the last good command, then zero.
+
+use nalgebra::{Matrix2, Matrix4, Vector2};
+
+use super::guard::{GuardParams, MeasurementGuard};
+use super::projection::BoxProjection;
+use super::{limit, rejected_signals, Command, Controller, Measurement, Signals};
+use crate::design::{self, DesignSignals, Xi};
+use crate::error::ParamError;
+use crate::model::beam_from_motor;
+use crate::params::{finite, non_negative, positive, ForceLimits, PAPER_XI};
+use crate::trajectory::RefSample;
+
+/// Printed bounds `ξmax` of Section 4.2 (units of [`crate::params::XI_UNITS`]).
+pub const PAPER_XI_MAX: [f64; 9] = [35.0, 35.0, 5.0, 3.0, 100.0, 100.0, 450.0, 450.0, 15_000.0];
+/// Printed bounds `ξmin` of Section 4.2 (units of [`crate::params::XI_UNITS`]).
+pub const PAPER_XI_MIN: [f64; 9] = [25.0, 25.0, 4.0, 1.5, 40.0, 40.0, 20.0, 20.0, 8_000.0];
+/// Printed adaptation rates `Γ = diag(1,…,1, 10000)` (erratum 8), in SI units of
+/// `ξ_j`-unit² per (W·s) — see [`ArscrParams::gamma`].
+pub const PAPER_GAMMA: [f64; 9] = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10_000.0];
+
+const GAMMA_F: [&str; 9] = [
+    "gamma[0]", "gamma[1]", "gamma[2]", "gamma[3]", "gamma[4]", "gamma[5]", "gamma[6]", "gamma[7]",
+    "gamma[8]",
+];
+const XI_MIN_F: [&str; 9] = [
+    "xi_min[0]",
+    "xi_min[1]",
+    "xi_min[2]",
+    "xi_min[3]",
+    "xi_min[4]",
+    "xi_min[5]",
+    "xi_min[6]",
+    "xi_min[7]",
+    "xi_min[8]",
+];
+const XI_MAX_F: [&str; 9] = [
+    "xi_max[0]",
+    "xi_max[1]",
+    "xi_max[2]",
+    "xi_max[3]",
+    "xi_max[4]",
+    "xi_max[5]",
+    "xi_max[6]",
+    "xi_max[7]",
+    "xi_max[8]",
+];
+const XI0_F: [&str; 9] = [
+    "xi0[0]", "xi0[1]", "xi0[2]", "xi0[3]", "xi0[4]", "xi0[5]", "xi0[6]", "xi0[7]", "xi0[8]",
+];
+
+/// Parameters of ARSCR / RSCR. All SI; `ξ`-shaped arrays follow [`crate::params::XI_NAMES`].
+///
+/// Two presets: [`ArscrParams::bench`] (the default: the paper's `K1`, `K2`, bounds and `ξ0`,
+/// with the values the paper does not give — and an adaptation rate that does something in SI
+/// units — chosen for the simulated bench, see `docs/CONTROLLERS.md`) and
+/// [`ArscrParams::paper_as_printed`] (every printed number literally in SI).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArscrParams {
+    /// Sampling period `Ts`, s: the Euler step of the adaptation and the discrete-time gain
+    /// cap. Default 0.5e-3 (Section 4.1). Range: > 0.
+    pub ts_s: f64,
+    /// Motor distance `L_b` the controller assumes, m. Default 0.8 (as the plant default).
+    /// Range: > 0.
+    pub lb_m: f64,
+    /// Velocity scale of the Coulomb sign in the regressor, m/s (`sign(v) ≈ tanh(v/w)`).
+    /// Default 5e-3: a few times the noise of a 1 µm encoder's filtered finite difference, so the
+    /// friction feedforward does not chatter at standstill. Range: ≥ 0 (0 = exact sign).
+    pub sign_width_mps: f64,
+    /// `K1 = diag(k11, k12)`, 1/s. Default (200, 180) (Section 4.2). Range: ≥ 0.
+    pub k1_per_s: [f64; 2],
+    /// `K2 = diag(k21, k22)` in (N·s/m, N·m·s/rad). Default (300, 200) (Section 4.2, read in
+    /// SI). Range: ≥ 0.
+    pub k2: [f64; 2],
+    /// Adaptation rates `Γ = diag(γ1..γ9)`: `ξ̂̇_j = −γ_j·(Ξ·z2)_j`, so `γ_j` has units of
+    /// `ξ_j`² per joule. Default: see [`ArscrParams::bench`]. Range: ≥ 0.
+    pub gamma: [f64; 9],
+    /// Lower bounds `ξmin`. Default [`PAPER_XI_MIN`]. Range: finite, ≤ `xi_max`.
+    pub xi_min: [f64; 9],
+    /// Upper bounds `ξmax`. Default [`PAPER_XI_MAX`]. Range: finite.
+    pub xi_max: [f64; 9],
+    /// Initial estimate `ξ0` (RSCR's constant estimate). Default Table 2 ([`PAPER_XI`]).
+    /// Range: inside `[xi_min, xi_max]`.
+    pub xi0: [f64; 9],
+    /// `ε` of (27), (28), W (the bound `V̇ ≤ −λV + ε`). Not in the paper; default 0.08 — see
+    /// [`ArscrParams::bench`]. Range: > 0.
+    pub epsilon_w: f64,
+    /// `δ_d`, the bound on the lumped uncertainty `|d|` (18), in (N, N·m). Not in the paper;
+    /// default (100, 40). Range: ≥ 0.
+    pub delta_d: [f64; 2],
+    /// `κ`, the largest per-sample loop gain `Ts·(K2,i + g_i)/M_ii(ξmin)` the robust feedback may
+    /// reach, dimensionless. Default 0.5. Range: (0, 2) (2 is the ZOH stability limit without
+    /// any measurement lag).
+    pub loop_gain_cap: f64,
+    /// `true` for ARSCR, `false` for RSCR (estimate held at `ξ0`).
+    pub adaptation: bool,
+    /// Freeze the adaptation on samples where a motor command saturates. Default `true`.
+    pub freeze_adaptation_when_saturated: bool,
+}
+
+impl Default for ArscrParams {
+    fn default() -> Self {
+        Self::bench()
+    }
+}
+
+impl ArscrParams {
+    /// The preset for the simulated paper bench (0.5 ms, 1 µm encoders, 4000 N): the printed
+    /// `K1`, `K2`, `ξmin`, `ξmax`, `ξ0`, plus (reasons and the sweeps behind them in
+    /// `docs/CONTROLLERS.md`):
+    ///
+    /// - `Γ = diag(2e4, 2e4, 2e4, 2e4, 1e5, 1e5, 2e5, 2e5, 1e4)`: with the printed
+    ///   `Γ = diag(1,…,1, 1e4)` read in SI the estimates move by ~1e-3 of their unit per second
+    ///   (`z2` is mm/s), i.e. not at all in 20 s. These rates make the friction estimates settle
+    ///   within ~2 s on S1 and S2; 3× more gains little and lets estimates wander to the bounds,
+    ///   3× less is visibly slower. `kr` keeps the printed 1e4 (θ is ~1e-5 rad: not excitable).
+    /// - `δ_d = (100 N, 40 N·m)`: cogging, cable forces and friction-model error the model does
+    ///   not have. `ε = 0.08 W`: just under the largest `ε` (≈ 0.09 W) for which the robust gain
+    ///   `δ²/(2ε)` is already at its discrete-time cap at standstill. Otherwise the gain would
+    ///   drop at every velocity reversal (where the regressor's Coulomb entries vanish), exactly
+    ///   when the friction flips; the sweeps show the stiffest stable loop tracks best.
+    /// - `κ = 0.5`: stable with margin also with a one-sample computation delay (κ = 1 is
+    ///   slightly better without delay but limit-cycles with it); since `M ≥ M(ξmin)`, the true
+    ///   per-sample loop gain is ≤ 0.5.
+    /// - `sign_width_mps = 5e-3`, adaptation on, frozen while saturated.
+    pub const fn bench() -> Self {
+        Self {
+            ts_s: 0.5e-3,
+            lb_m: 0.8,
+            sign_width_mps: 5e-3,
+            k1_per_s: [200.0, 180.0],
+            k2: [300.0, 200.0],
+            gamma: [2e4, 2e4, 2e4, 2e4, 1e5, 1e5, 2e5, 2e5, 1e4],
+            xi_min: PAPER_XI_MIN,
+            xi_max: PAPER_XI_MAX,
+            xi0: PAPER_XI,
+            epsilon_w: 0.08,
+            delta_d: [100.0, 40.0],
+            loop_gain_cap: 0.5,
+            adaptation: true,
+            freeze_adaptation_when_saturated: true,
+        }
+    }
+
+    /// Every number Section 4.2 prints, literally in SI (`Γ = diag(1,…,1, 1e4)`), with the
+    /// unprinted `ε`, `δ_d`, `κ`, sign width and `L_b` of [`ArscrParams::bench`].
+    pub const fn paper_as_printed() -> Self {
+        Self {
+            gamma: PAPER_GAMMA,
+            ..Self::bench()
+        }
+    }
+
+    /// The same parameters as RSCR (adaptation off).
+    pub const fn rscr(self) -> Self {
+        Self {
+            adaptation: false,
+            ..self
+        }
+    }
+
+    /// Checks every field; the error names the first offending field and its value.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("ts_s", self.ts_s)?;
+        positive("lb_m", self.lb_m)?;
+        non_negative("sign_width_mps", self.sign_width_mps)?;
+        non_negative("k1_per_s[0]", self.k1_per_s[0])?;
+        non_negative("k1_per_s[1]", self.k1_per_s[1])?;
+        non_negative("k2[0]", self.k2[0])?;
+        non_negative("k2[1]", self.k2[1])?;
+        for j in 0..9 {
+            non_negative(GAMMA_F[j], self.gamma[j])?;
+            finite(XI_MIN_F[j], self.xi_min[j])?;
+            finite(XI_MAX_F[j], self.xi_max[j])?;
+            finite(XI0_F[j], self.xi0[j])?;
+            if self.xi_min[j] > self.xi_max[j] {
+                return Err(ParamError::new(
+                    XI_MIN_F[j],
+                    self.xi_min[j],
+                    "must be <= xi_max of the same entry",
+                ));
+            }
+            if self.xi0[j] < self.xi_min[j] || self.xi0[j] > self.xi_max[j] {
+                return Err(ParamError::new(
+                    XI0_F[j],
+                    self.xi0[j],
+                    "must lie within [xi_min, xi_max]",
+                ));
+            }
+        }
+        // The masses of ξmin set the gain cap and must give a positive mass matrix.
+        for (name, v) in XI_MIN_F.iter().zip(&self.xi_min).take(4) {
+            positive(name, *v)?;
+        }
+        positive("epsilon_w", self.epsilon_w)?;
+        non_negative("delta_d[0]", self.delta_d[0])?;
+        non_negative("delta_d[1]", self.delta_d[1])?;
+        positive("loop_gain_cap", self.loop_gain_cap)?;
+        if self.loop_gain_cap >= 2.0 {
+            return Err(ParamError::new(
+                "loop_gain_cap",
+                self.loop_gain_cap,
+                "must be < 2 (discrete-time stability limit)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// ARSCR, or RSCR with [`ArscrParams::adaptation`] `= false`. See the module docs.
+#[derive(Clone, Copy, Debug)]
+pub struct Arscr {
+    p: ArscrParams,
+    limits: ForceLimits,
+    guard: MeasurementGuard,
+    proj: BoxProjection<9>,
+    xi_hat: [f64; 9],
+    /// `‖ξmax − ξmin‖` in mixed ξ units.
+    xi_m_norm: f64,
+    sig: Signals,
+}
+
+impl Arscr {
+    /// ARSCR or RSCR (per `p.adaptation`) with validated parameters and limits.
+    pub fn new(p: ArscrParams, limits: ForceLimits) -> Result<Self, ParamError> {
+        p.validate()?;
+        limits.validate()?;
+        let proj = BoxProjection::new(p.xi_min, p.xi_max)?;
+        let mut s = 0.0;
+        for j in 0..9 {
+            let d = p.xi_max[j] - p.xi_min[j];
+            s += d * d;
+        }
+        Ok(Self {
+            p,
+            limits,
+            guard: MeasurementGuard::default(),
+            proj,
+            xi_hat: p.xi0,
+            xi_m_norm: libm::sqrt(s),
+            sig: Signals::default(),
+        })
+    }
+
+    /// RSCR: the same law with the adaptation off, the estimate held at `p.xi0`.
+    pub fn rscr(p: ArscrParams, limits: ForceLimits) -> Result<Self, ParamError> {
+        Self::new(p.rscr(), limits)
+    }
+
+    /// The same controller with other measurement-guard thresholds.
+    pub fn with_guard(mut self, g: GuardParams) -> Result<Self, ParamError> {
+        self.guard = MeasurementGuard::new(g)?;
+        Ok(self)
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &ArscrParams {
+        &self.p
+    }
+
+    /// The current estimate `ξ̂` (units of [`crate::params::XI_UNITS`]).
+    pub fn xi_hat(&self) -> [f64; 9] {
+        self.xi_hat
+    }
+
+    /// `‖ξ_M‖ = ‖ξmax − ξmin‖`, the bound on `‖ξ̃‖` used in `h_i`.
+    pub fn xi_m_norm(&self) -> f64 {
+        self.xi_m_norm
+    }
+}
+
+/// `λ = 2σmin(sym Λ2)/σmax(M)` of Theorem 1 for a mass matrix `M` and gains `K1`, `K2`
+/// (1/s). Negative when `Λ2` is not positive definite.
+pub fn theorem1_lambda(m: &Matrix2<f64>, k1: [f64; 2], k2: [f64; 2]) -> f64 {
+    // sym(M·K1)_ij = M_ij·(k1_i + k1_j)/2; off-diagonal block −M/2; K2 block diagonal.
+    let a01 = m[(0, 1)] * 0.5 * (k1[0] + k1[1]);
+    #[rustfmt::skip]
+    let s = Matrix4::new(
+        m[(0, 0)] * k1[0], a01,               -0.5 * m[(0, 0)], -0.5 * m[(0, 1)],
+        a01,               m[(1, 1)] * k1[1], -0.5 * m[(1, 0)], -0.5 * m[(1, 1)],
+        -0.5 * m[(0, 0)],  -0.5 * m[(1, 0)],  k2[0],            0.0,
+        -0.5 * m[(0, 1)],  -0.5 * m[(1, 1)],  0.0,              k2[1],
+    );
+    let smin = min_eig_sym4(&s);
+    let mmax = max_eig_sym2(m);
+    if mmax > 0.0 {
+        2.0 * smin / mmax
+    } else {
+        f64::NAN
+    }
+}
+
+/// Largest eigenvalue of a symmetric 2×2 matrix.
+pub fn max_eig_sym2(m: &Matrix2<f64>) -> f64 {
+    let (a, b, d) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+    let mean = 0.5 * (a + d);
+    let r = libm::hypot(0.5 * (a - d), b);
+    mean + r
+}
+
+/// Smallest eigenvalue of a symmetric 4×4 matrix, allocation-free and branch-light: Newton's
+/// method on the characteristic polynomial from a Gershgorin lower bound. For a polynomial with
+/// only real roots Newton started left of the smallest root converges to it monotonically.
+pub fn min_eig_sym4(s: &Matrix4<f64>) -> f64 {
+    let s2 = s * s;
+    let p1 = s.trace();
+    let p2 = s2.trace();
+    let p3 = (s2 * s).trace();
+    // det(μI − S) = μ⁴ + c3μ³ + c2μ² + c1μ + c0.
+    let c3 = -p1;
+    let c2 = 0.5 * (p1 * p1 - p2);
+    let c1 = -(p1 * p1 * p1 - 3.0 * p1 * p2 + 2.0 * p3) / 6.0;
+    let c0 = s.determinant();
+    let mut lo = f64::INFINITY;
+    let mut scale = 0.0f64;
+    for i in 0..4 {
+        let mut r = 0.0;
+        for j in 0..4 {
+            if j != i {
+                r += s[(i, j)].abs();
+            }
+        }
+        lo = lo.min(s[(i, i)] - r);
+        scale = scale.max(s[(i, i)].abs() + r);
+    }
+    if !lo.is_finite() || !scale.is_finite() {
+        return f64::NAN;
+    }
+    let mut mu = lo;
+    for _ in 0..60 {
+        let f = (((mu + c3) * mu + c2) * mu + c1) * mu + c0;
+        let df = ((4.0 * mu + 3.0 * c3) * mu + 2.0 * c2) * mu + c1;
+        if df == 0.0 || !df.is_finite() {
+            break;
+        }
+        let step = f / df;
+        let next = mu - step;
+        // Monotone from the left: never step backwards (rounding near the root).
+        if next.partial_cmp(&mu) != Some(core::cmp::Ordering::Greater) {
+            break;
+        }
+        let moved = next - mu;
+        mu = next;
+        if moved <= 1e-14 * scale {
+            break;
+        }
+    }
+    mu
+}
+
+impl Controller for Arscr {
+    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        if !self.guard.check(t_s, m, r) {
+            let u = self.guard.fallback();
+            let mut sig = rejected_signals(u);
+            sig.xi_hat = self.xi_hat;
+            self.sig = sig;
+            return Command { u_n: u };
+        }
+        let p = &self.p;
+        let lb = p.lb_m;
+        let [x, th] = beam_from_motor(lb, m.x_m[0], m.x_m[1]);
+        let [xd, thd] = beam_from_motor(lb, m.v_mps[0], m.v_mps[1]);
+        let (k1, k2) = (p.k1_per_s, p.k2);
+        let z1 = Vector2::new(x - r.pos_m, th);
+        let z1d = Vector2::new(xd - r.vel_mps, thd);
+        let z2 = Vector2::new(z1d[0] + k1[0] * z1[0], z1d[1] + k1[1] * z1[1]);
+        // ẏ2eq = ÿ1d − K1·(y2 − ẏ1d)  (erratum 7)
+        let a = Vector2::new(r.acc_mps2 - k1[0] * z1d[0], -k1[1] * z1d[1]);
+        let ds = DesignSignals {
+            y1: Vector2::new(x, th),
+            y2: Vector2::new(xd, thd),
+            a,
+            h_m: m.h_m,
+            hd_mps: m.hd_mps,
+        };
+        let phi = design::regressor(lb, p.sign_width_mps, &ds);
+        let xi_hat = Xi::from_row_slice(&self.xi_hat);
+        let va = phi * xi_hat;
+        // Robust gains with the discrete-time cap (masses of ξmin: worst case in the bounds).
+        let m_min = design::mass_matrix(&Xi::from_row_slice(&p.xi_min), lb, m.h_m);
+        let mut g = [0.0; 2];
+        let mut eps_eff = 0.0;
+        for i in 0..2 {
+            let row_norm = phi.row(i).norm();
+            let h = row_norm * self.xi_m_norm + p.delta_d[i];
+            let cap = (p.loop_gain_cap * m_min[(i, i)] / p.ts_s - k2[i]).max(0.0);
+            let g_unc = h * h / (2.0 * p.epsilon_w);
+            g[i] = if g_unc.is_finite() {
+                g_unc.min(cap)
+            } else {
+                cap
+            };
+            eps_eff += if g[i] > 0.0 {
+                h * h / (4.0 * g[i])
+            } else if h > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+        }
+        let v = Vector2::new(
+            va[0] - (k2[0] + g[0]) * z2[0],
+            va[1] - (k2[1] + g[1]) * z2[1],
+        );
+        let u = design::motor_forces_from_v(lb, v);
+        let u_n = limit(&self.limits, u);
+        let saturated = u_n != u;
+        // Lyapunov value and λ with the current estimate of M (before this sample's update).
+        let m_hat = design::mass_matrix(&xi_hat, lb, m.h_m);
+        let lyap = 0.5 * z1.dot(&(m_hat * z1)) + 0.5 * z2.dot(&(m_hat * z2));
+        let lambda = theorem1_lambda(&m_hat, k1, k2);
+        // Adaptation ξ̂̇ = Proj(Γτ), τ = −Ξ·z2 = −(Ξᵀ)ᵀ·z2.
+        if p.adaptation && !(saturated && p.freeze_adaptation_when_saturated) {
+            let tau = -(phi.transpose() * z2);
+            let mut rate = [0.0; 9];
+            for j in 0..9 {
+                rate[j] = p.gamma[j] * tau[j];
+            }
+            self.proj.step(&mut self.xi_hat, &rate, p.ts_s);
+        }
+        self.sig = Signals {
+            e_m: [m.x_m[0] - r.pos_m, m.x_m[1] - r.pos_m],
+            e_s_m: m.x_m[0] - m.x_m[1],
+            e_x_m: 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m,
+            z1: [z1[0], z1[1]],
+            z2: [z2[0], z2[1]],
+            xi_hat: self.xi_hat,
+            lyapunov: lyap,
+            lambda_per_s: lambda,
+            u_unsat_n: u,
+            measurement_rejected: false,
+            robust_gain: g,
+            epsilon_eff_w: eps_eff,
+        };
+        self.guard.record_command(u_n);
+        Command { u_n }
+    }
+
+    fn reset(&mut self) {
+        self.xi_hat = self.p.xi0;
+        self.guard.reset();
+        self.sig = Signals::default();
+    }
+
+    fn signals(&self) -> Signals {
+        self.sig
+    }
+
+    fn name(&self) -> &'static str {
+        if self.p.adaptation {
+            "ARSCR"
+        } else {
+            "RSCR"
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_eig_matches_known_values() {
+        let s = Matrix4::from_diagonal(&nalgebra::Vector4::new(5.0, 2.0, 9.0, 3.0));
+        assert!((min_eig_sym4(&s) - 2.0).abs() < 1e-12);
+        #[rustfmt::skip]
+        let s = Matrix4::new(
+            4.0, 1.0, 0.5, 0.0,
+            1.0, 3.0, 0.2, 0.1,
+            0.5, 0.2, 2.0, 0.3,
+            0.0, 0.1, 0.3, 1.0,
+        );
+        let e = s.symmetric_eigenvalues();
+        let want = e.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!((min_eig_sym4(&s) - want).abs() < 1e-10);
+    }
+
+    #[test]
+    fn lambda_of_the_paper_gains() {
+        let m = design::mass_matrix(&Xi::from_row_slice(&PAPER_XI), 0.8, 0.1);
+        let (k1, k2) = ([200.0, 180.0], [300.0, 200.0]);
+        let lam = theorem1_lambda(&m, k1, k2);
+        // Reference: nalgebra's eigen-solver on the same symmetrised Λ2.
+        let a01 = m[(0, 1)] * 0.5 * (k1[0] + k1[1]);
+        #[rustfmt::skip]
+        let s = Matrix4::new(
+            m[(0, 0)] * k1[0], a01, -0.5 * m[(0, 0)], -0.5 * m[(0, 1)],
+            a01, m[(1, 1)] * k1[1], -0.5 * m[(1, 0)], -0.5 * m[(1, 1)],
+            -0.5 * m[(0, 0)], -0.5 * m[(1, 0)], k2[0], 0.0,
+            -0.5 * m[(0, 1)], -0.5 * m[(1, 1)], 0.0, k2[1],
+        );
+        let smin = s
+            .symmetric_eigenvalues()
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let mmax = m
+            .symmetric_eigenvalues()
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max);
+        assert!((lam - 2.0 * smin / mmax).abs() < 1e-9 * lam);
+        assert!(lam > 5.0 && lam < 7.0, "λ = {lam}");
+    }
+
+    #[test]
+    fn adaptation_moves_the_right_way() {
+        // Accelerating (ẍ_d > 0) with the stage lagging (z2 < 0, as when the mass is
+        // under-estimated): the mass estimates must go up; with v > 0 and z2 < 0 the friction
+        // estimates must go up too.
+        let mut c = Arscr::new(ArscrParams::bench(), ForceLimits::default()).unwrap();
+        let xi0 = c.xi_hat();
+        let r = RefSample {
+            pos_m: 0.0,
+            vel_mps: 0.1,
+            acc_mps2: 2.0,
+        };
+        let m = Measurement {
+            x_m: [-1e-6, -1e-6],
+            v_mps: [0.099, 0.099],
+            ..Default::default()
+        };
+        c.update(0.0, &m, &r);
+        let xi = c.xi_hat();
+        assert!(c.signals().z2[0] < 0.0);
+        for j in [0, 1, 2, 3, 4, 5, 6, 7] {
+            assert!(xi[j] > xi0[j], "entry {j}: {} !> {}", xi[j], xi0[j]);
+        }
+        // RSCR holds its estimate.
+        let mut r_c = Arscr::rscr(ArscrParams::bench(), ForceLimits::default()).unwrap();
+        r_c.update(0.0, &m, &r);
+        assert_eq!(r_c.xi_hat(), xi0);
+        assert_eq!(r_c.name(), "RSCR");
+    }
+
+    #[test]
+    fn validation_names_fields() {
+        let mut p = ArscrParams::bench();
+        p.xi_min[2] = 6.0;
+        assert_eq!(p.validate().unwrap_err().field, "xi_min[2]");
+        let mut p = ArscrParams::bench();
+        p.xi0[7] = 1000.0;
+        assert_eq!(p.validate().unwrap_err().field, "xi0[7]");
+        let p = ArscrParams {
+            epsilon_w: 0.0,
+            ..ArscrParams::bench()
+        };
+        assert_eq!(p.validate().unwrap_err().field, "epsilon_w");
+    }
+}
