@@ -1,1 +1,147 @@
-fn main() {}
+//! `gantry`: model, simulate and control H-type (dual-drive) gantry stages.
+//!
+//! Exit codes: 0 success, 1 a run failed (diverged; the log up to the divergence is written)
+//! or the outputs could not be written, 2 bad input (scenario or option; nothing is written).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use gantry_cli::app::{self, RunOptions, DEFAULT_PAPER_OUT};
+use gantry_cli::diag::{CliError, EXIT_OK};
+use gantry_cli::scenario::Overrides;
+
+/// Model, simulate and control H-type (dual-drive) gantry stages.
+///
+/// Start with `gantry paper`: it reproduces the experiment of the ARSCR paper (PD, CCC, RSCR
+/// and ARSCR on the references S1 and S2) on the built-in bench and writes a table, figures
+/// and an HTML report. `gantry example` prints a scenario file with every field explained.
+///
+/// Exit codes: 0 success; 1 a run failed (it diverged: the message says what and when, and the
+/// log up to that point is written) or outputs could not be written; 2 bad input (missing or
+/// invalid scenario, bad option: nothing is written).
+#[derive(Debug, Parser)]
+#[command(name = "gantry", version, about, long_about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the paper's experiment: PD, CCC, RSCR and ARSCR on S1 and S2 (20 s each).
+    ///
+    /// The eight runs (scenarios/paper/*.toml, built in) execute in parallel. Prints the
+    /// comparison table (max and RMS of e_s and e_x over the whole run and the steady-state
+    /// window [10, 20] s, peak force, settling time) and a verdict on the paper's claims
+    /// computed from it. Writes into the output folder: report.html (self-contained),
+    /// table.md, table.csv, table.txt, logs/<run>.csv, figures/*.svg and *.png, scenarios/.
+    /// The folder appears complete or not at all; an existing one is replaced.
+    Paper {
+        /// Output folder.
+        #[arg(long, value_name = "DIR", default_value = DEFAULT_PAPER_OUT)]
+        out: PathBuf,
+        /// Worker threads for runs and figures [default: all cores].
+        #[arg(long, short = 'j', value_name = "N")]
+        jobs: Option<usize>,
+        /// No progress bar (it is also hidden when stderr is not a terminal).
+        #[arg(long, short = 'q')]
+        quiet: bool,
+        /// Shorten (or lengthen) every run to this many seconds, for a quick look; the
+        /// steady-state window becomes the second half of the run.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        duration: Option<f64>,
+    },
+    /// Run one scenario file and write its log, table, figures and report.
+    ///
+    /// Writes into the output folder (default out/<scenario name>): log.csv, table.md,
+    /// table.csv, figures/*.svg and *.png, report.html and a copy of the scenario. Exit code 1
+    /// if the run diverges (the log up to the divergence is still written).
+    Run {
+        /// The scenario file (TOML; see `gantry example`).
+        scenario: PathBuf,
+        /// Output folder [default: out/<scenario name>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// No progress bar and no notes.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+        /// Replace the scenario's duration_s, s.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        duration: Option<f64>,
+        /// Worker threads for the figures [default: all cores].
+        #[arg(long, short = 'j', value_name = "N")]
+        jobs: Option<usize>,
+    },
+    /// Validate scenario files without running them.
+    ///
+    /// Prints one line per valid file; the first invalid one stops with a message naming the
+    /// file, line, column, field and value (exit code 2).
+    Check {
+        /// Scenario files (TOML).
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// No notes.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
+    /// Print a fully commented scenario with every field, its unit and default.
+    ///
+    /// The output is itself a valid scenario: `gantry example > my.toml && gantry run my.toml`.
+    Example,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Paper {
+            out,
+            jobs,
+            quiet,
+            duration,
+        } => app::paper(&RunOptions {
+            out: Some(out),
+            jobs,
+            quiet,
+            overrides: Overrides {
+                duration_s: duration,
+            },
+        }),
+        Command::Run {
+            scenario,
+            out,
+            quiet,
+            duration,
+            jobs,
+        } => app::run_file(
+            &scenario,
+            &RunOptions {
+                out,
+                jobs,
+                quiet,
+                overrides: Overrides {
+                    duration_s: duration,
+                },
+            },
+        ),
+        Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),
+        Command::Example => {
+            app::example();
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::from(EXIT_OK),
+        Err(e) => {
+            report_error(&e);
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn report_error(e: &CliError) {
+    match e {
+        CliError::Output(err) => eprintln!("error: {err:#}"),
+        other => eprintln!("error: {other}"),
+    }
+}

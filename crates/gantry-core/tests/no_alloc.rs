@@ -2,6 +2,7 @@
 //! integration tests link `std`; the library itself is `no_std` without `alloc`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use gantry_core::control::{
@@ -14,16 +15,27 @@ struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only this thread's allocations count: the test harness allocates on its own threads.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note_alloc() {
+    if COUNTING.with(Cell::get) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        note_alloc();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        note_alloc();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -35,6 +47,7 @@ fn allocations_during(c: &mut dyn Controller) -> usize {
     // Good samples, then garbage (rejection path), then good again.
     let xs = [0.0, 1e-6, 2e-6, f64::NAN, 1e300, f64::INFINITY, 3e-6, 4e-6];
     let before = ALLOCS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
     for k in 0..4000u32 {
         let t = f64::from(k) * 5e-4;
         let x = xs[(k as usize) % xs.len()];
@@ -50,6 +63,7 @@ fn allocations_during(c: &mut dyn Controller) -> usize {
         std::hint::black_box(c.signals());
     }
     c.reset();
+    COUNTING.with(|c| c.set(false));
     ALLOCS.load(Ordering::SeqCst) - before
 }
 
@@ -75,6 +89,8 @@ fn update_allocates_nothing() {
     }
     // The counter works (so a zero above means something).
     let before = ALLOCS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
     std::hint::black_box(vec![1u8; 16]);
+    COUNTING.with(|c| c.set(false));
     assert!(ALLOCS.load(Ordering::SeqCst) > before);
 }

@@ -1,0 +1,413 @@
+//! The subcommands: `paper`, `run`, `check`, `example`.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Context};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::diag::{CliError, Diagnostic};
+use crate::figures;
+use crate::outdir::StagedDir;
+use crate::plot::Figure;
+use crate::report::{self, RenderedFigure, ReportInput};
+use crate::run::{run, RunResult};
+use crate::scenario::{self, Overrides, Scenario};
+
+/// The fully commented example scenario printed by `gantry example`.
+pub const EXAMPLE: &str = include_str!("example.toml");
+
+/// The paper's eight runs, built in (the same files as `scenarios/paper/`).
+pub const PAPER_SCENARIOS: [(&str, &str); 8] = [
+    (
+        "s1-pd.toml",
+        include_str!("../../../scenarios/paper/s1-pd.toml"),
+    ),
+    (
+        "s1-ccc.toml",
+        include_str!("../../../scenarios/paper/s1-ccc.toml"),
+    ),
+    (
+        "s1-rscr.toml",
+        include_str!("../../../scenarios/paper/s1-rscr.toml"),
+    ),
+    (
+        "s1-arscr.toml",
+        include_str!("../../../scenarios/paper/s1-arscr.toml"),
+    ),
+    (
+        "s2-pd.toml",
+        include_str!("../../../scenarios/paper/s2-pd.toml"),
+    ),
+    (
+        "s2-ccc.toml",
+        include_str!("../../../scenarios/paper/s2-ccc.toml"),
+    ),
+    (
+        "s2-rscr.toml",
+        include_str!("../../../scenarios/paper/s2-rscr.toml"),
+    ),
+    (
+        "s2-arscr.toml",
+        include_str!("../../../scenarios/paper/s2-arscr.toml"),
+    ),
+];
+
+/// Default output folder of `gantry paper`.
+pub const DEFAULT_PAPER_OUT: &str = "out/paper";
+
+/// Options shared by the commands that run something.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output folder (`None`: the command's default).
+    pub out: Option<PathBuf>,
+    /// Worker threads (`None`: all cores).
+    pub jobs: Option<usize>,
+    /// No progress bar, no notes.
+    pub quiet: bool,
+    /// Overrides applied to every scenario.
+    pub overrides: Overrides,
+}
+
+fn progress(quiet: bool, len: u64) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:32} {pos}/{len} {msg}")
+    {
+        pb.set_style(style);
+    }
+    pb
+}
+
+fn pool(jobs: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
+    if jobs == Some(0) {
+        return Err(CliError::BadOption("--jobs must be at least 1".into()));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .map_err(|e| CliError::Output(anyhow!("cannot start worker threads: {e}")))
+}
+
+/// Rejects an output path that cannot become a folder (exit code 2, before any work).
+fn check_out(out: &Path) -> Result<(), CliError> {
+    if out.file_name().is_none() {
+        return Err(CliError::BadOption(format!(
+            "--out {}: must name a folder (e.g. out/paper), not {}",
+            out.display(),
+            out.display()
+        )));
+    }
+    if out.exists() && !out.is_dir() {
+        return Err(CliError::BadOption(format!(
+            "--out {}: exists and is not a folder",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+fn print_notes(sc: &Scenario, quiet: bool) {
+    if !quiet {
+        for n in &sc.notes {
+            eprintln!("note: {}: {n}", sc.file);
+        }
+    }
+}
+
+/// Renders figures in parallel: SVG into memory and file, PNG to file.
+fn render_all(
+    figs: &[Figure],
+    dir: &StagedDir,
+    pb: &ProgressBar,
+) -> anyhow::Result<Vec<RenderedFigure>> {
+    figs.par_iter()
+        .map(|f| {
+            pb.set_message(format!("figure {}", f.name));
+            let svg = f.to_svg()?;
+            dir.write(format!("figures/{}.svg", f.name), &svg)?;
+            let png = dir.path().join(format!("figures/{}.png", f.name));
+            f.write_png(&png)?;
+            pb.inc(1);
+            Ok(RenderedFigure {
+                title: f.title.clone(),
+                name: f.name.clone(),
+                svg,
+            })
+        })
+        .collect()
+}
+
+fn write_log(dir: &StagedDir, rel: &str, r: &RunResult) -> anyhow::Result<()> {
+    let p = dir.path().join(rel);
+    if let Some(parent) = p.parent() {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("cannot create {}", parent.display()))?;
+    }
+    let every = r.scenario.output.csv_every.max(1) as usize;
+    let result = if every == 1 {
+        r.log.write_csv_path(&p)
+    } else {
+        let mut log = r.log.clone();
+        log.samples = r.log.samples.iter().step_by(every).copied().collect();
+        log.write_csv_path(&p)
+    };
+    result.with_context(|| format!("cannot write {}", p.display()))
+}
+
+fn run_failed(results: &[&RunResult]) -> Option<CliError> {
+    let msgs: Vec<&str> = results
+        .iter()
+        .filter_map(|r| r.divergence.as_deref())
+        .collect();
+    if msgs.is_empty() {
+        None
+    } else {
+        Some(CliError::RunFailed(msgs.join("\n")))
+    }
+}
+
+/// `gantry paper`: the paper's eight runs, table, verdict, figures and report.
+pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
+    let out = opt
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_PAPER_OUT));
+    check_out(&out)?;
+    let scenarios: Vec<Scenario> = PAPER_SCENARIOS
+        .iter()
+        .map(|(file, src)| {
+            let label = format!("scenarios/paper/{file} (built in)");
+            let stem = file.trim_end_matches(".toml");
+            scenario::load_str(&label, stem, src, Path::new("."), opt.overrides)
+        })
+        .collect::<Result<_, Box<Diagnostic>>>()?;
+    let pool = pool(opt.jobs)?;
+    let n_figs = 16u64;
+    let pb = progress(opt.quiet, scenarios.len() as u64 + n_figs);
+    pb.set_message("simulating");
+    let results: Vec<RunResult> = pool
+        .install(|| {
+            scenarios
+                .par_iter()
+                .map(|sc| {
+                    let r = run(sc);
+                    pb.inc(1);
+                    r
+                })
+                .collect::<Result<Vec<_>, String>>()
+        })
+        .map_err(|e| CliError::RunFailed(format!("a paper run was rejected: {e}")))?;
+    let refs: Vec<&RunResult> = results.iter().collect();
+    let by_ref = |label: &str| -> Vec<&RunResult> {
+        refs.iter()
+            .copied()
+            .filter(|r| r.scenario.reference_label == label)
+            .collect()
+    };
+    let (s1, s2) = (by_ref("S1"), by_ref("S2"));
+    let fig_no = [
+        ("s1", "pd", "fig05", "5"),
+        ("s1", "ccc", "fig06", "6"),
+        ("s1", "rscr", "fig07", "7"),
+        ("s1", "arscr", "fig08", "8"),
+        ("s2", "pd", "fig09", "9"),
+        ("s2", "ccc", "fig10", "10"),
+        ("s2", "rscr", "fig10b", "–"),
+        ("s2", "arscr", "fig11", "11"),
+    ];
+    let mut figs: Vec<Figure> = vec![figures::references(&refs, "fig04_references")];
+    for (r, (rf, c, stem, no)) in results.iter().zip(fig_no) {
+        let label = r.scenario.controller.kind().label();
+        let cf = if no == "–" {
+            "not in the paper".to_string()
+        } else {
+            format!("cf. paper Fig. {no}")
+        };
+        figs.push(figures::run_overview(
+            r,
+            &format!("{stem}_{rf}_{c}"),
+            &format!(
+                "{label} on {} — x, e_s, e_x ({cf})",
+                r.scenario.reference_label
+            ),
+        ));
+    }
+    for (set, rf, no) in [(&s1, "s1", "12"), (&s2, "s2", "13")] {
+        let l = rf.to_uppercase();
+        figs.push(figures::comparison(
+            set,
+            &format!("compare_{rf}"),
+            &format!("{l}: the four controllers compared"),
+        ));
+        figs.push(figures::forces(
+            set,
+            &format!("fig{no}_forces_{rf}"),
+            &format!("Control forces on {l} (cf. paper Fig. {no})"),
+        ));
+        if let Some(a) = set
+            .iter()
+            .find(|r| r.scenario.controller.kind() == scenario::ControllerKind::Arscr)
+        {
+            if let Some(f) = figures::estimates(
+                a,
+                &format!("estimates_{rf}"),
+                &format!("ARSCR parameter estimates on {l} vs true bench values and bounds"),
+            ) {
+                figs.push(f);
+            }
+        }
+        if let Some(f) = figures::lyapunov(
+            set,
+            &format!("lyapunov_{rf}"),
+            &format!("V(t) against the Theorem-1 bound on {l}"),
+        ) {
+            figs.push(f);
+        }
+    }
+    pb.set_length(scenarios.len() as u64 + figs.len() as u64);
+
+    let dir = StagedDir::create(&out)?;
+    let rendered = pool.install(|| -> anyhow::Result<Vec<RenderedFigure>> {
+        let logs = || -> anyhow::Result<()> {
+            results
+                .par_iter()
+                .map(|r| write_log(&dir, &format!("logs/{}.csv", r.scenario.name), r))
+                .collect::<anyhow::Result<()>>()
+        };
+        let (figs_r, logs_r) = rayon::join(|| render_all(&figs, &dir, &pb), logs);
+        logs_r?;
+        figs_r
+    })?;
+    for (file, src) in PAPER_SCENARIOS {
+        dir.write(format!("scenarios/{file}"), src)?;
+    }
+    let claims = report::verdict(&refs);
+    let window = results
+        .first()
+        .map_or((0.0, 0.0), |r| r.metrics.steady_window_s);
+    let table = report::text_table(&refs);
+    let verdict = report::verdict_text(&claims, window);
+    dir.write("table.md", report::markdown_table(&refs))?;
+    dir.write("table.csv", report::csv_table(&refs)?)?;
+    dir.write(
+        "table.txt",
+        format!("{table}{}\n{verdict}", report::TABLE_NOTE),
+    )?;
+    let cmd = std::env::args().collect::<Vec<_>>().join(" ");
+    let notes = vec![
+        "The eight runs of Section 4.2: PD, CCC, RSCR and ARSCR on S1 and S2 for 20 s each, on the \
+         simulated bench (1 µm encoders, Ts = 0.5 ms, ±4000 N). The plant is the documented \
+         'true bench' (PlantParams::paper_true_bench); the controllers' model values and ARSCR's \
+         ξ0 are Table 2."
+            .to_string(),
+    ];
+    let html = report::html(&ReportInput {
+        title: "gantry — the paper's experiment (PD, CCC, RSCR, ARSCR on S1 and S2)",
+        command: &cmd,
+        runs: &refs,
+        claims: &claims,
+        figures: &rendered,
+        notes: &notes,
+    });
+    dir.write("report.html", html)?;
+    let final_dir = dir.commit()?;
+    pb.finish_and_clear();
+    println!("{table}{}", report::TABLE_NOTE);
+    println!("{verdict}");
+    println!(
+        "Outputs in {}: report.html, table.md, table.csv, logs/*.csv, figures/*.svg and *.png",
+        final_dir.display()
+    );
+    match run_failed(&refs) {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// `gantry run`: one scenario file.
+pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
+    let sc = scenario::load(path, opt.overrides)?;
+    print_notes(&sc, opt.quiet);
+    let out = opt
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
+    check_out(&out)?;
+    let pool = pool(opt.jobs)?;
+    let figs_n = 4u64;
+    let pb = progress(opt.quiet, 1 + figs_n);
+    pb.set_message(format!("simulating {}", sc.name));
+    let r = run(&sc).map_err(|e| {
+        CliError::from(Diagnostic::file_level(
+            &sc.file,
+            format!("rejected by the simulator: {e}"),
+        ))
+    })?;
+    pb.inc(1);
+    let figs = if sc.output.figures {
+        figures::for_single_run(&r)
+    } else {
+        Vec::new()
+    };
+    pb.set_length(1 + figs.len() as u64);
+    let refs = [&r];
+    let dir = StagedDir::create(&out)?;
+    let rendered = pool.install(|| render_all(&figs, &dir, &pb))?;
+    if sc.output.csv {
+        write_log(&dir, "log.csv", &r)?;
+    }
+    dir.write("scenario.toml", &sc.source)?;
+    let table = report::text_table(&refs);
+    dir.write("table.md", report::markdown_table(&refs))?;
+    dir.write("table.csv", report::csv_table(&refs)?)?;
+    if sc.output.report {
+        let cmd = std::env::args().collect::<Vec<_>>().join(" ");
+        let html = report::html(&ReportInput {
+            title: &format!("gantry — {}", sc.name),
+            command: &cmd,
+            runs: &refs,
+            claims: &[],
+            figures: &rendered,
+            notes: &[],
+        });
+        dir.write("report.html", html)?;
+    }
+    let final_dir = dir.commit()?;
+    pb.finish_and_clear();
+    println!("{table}{}", report::TABLE_NOTE);
+    println!("Outputs in {}", final_dir.display());
+    match run_failed(&refs) {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// `gantry check`: validates scenario files without running them.
+pub fn check(paths: &[PathBuf], quiet: bool) -> Result<(), CliError> {
+    for p in paths {
+        let sc = scenario::load(p, Overrides::default())?;
+        print_notes(&sc, quiet);
+        println!(
+            "ok: {}: {} on {}, {} s at Ts = {} s ({} samples), steady window [{}, {}] s",
+            sc.file,
+            sc.controller.kind().label(),
+            sc.reference_label,
+            sc.sim.duration_s,
+            sc.sim.ts_s,
+            sc.sim.n_intervals() + 1,
+            sc.steady_window_s.0,
+            sc.steady_window_s.1
+        );
+    }
+    Ok(())
+}
+
+/// `gantry example`: prints the commented example scenario.
+pub fn example() {
+    print!("{EXAMPLE}");
+}

@@ -1,0 +1,20 @@
+//! # gantry-cli
+//!
+//! The library behind the `gantry` command: scenario files (TOML, validated, with located error
+//! messages), running them in the simulator, the paper's experiment, the comparison table and
+//! verdict, figures (SVG and PNG) and a self-contained HTML report.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod app;
+pub mod diag;
+pub mod figures;
+pub mod locate;
+pub mod metrics;
+pub mod outdir;
+pub mod plot;
+pub mod report;
+pub mod run;
+pub mod scenario;
+pub mod suggest;
+pub mod trace;

@@ -1,0 +1,584 @@
+//! The comparison table (text for the terminal, Markdown, CSV), the verdict on the paper's
+//! claims computed from the numbers, and the self-contained HTML report.
+
+use std::fmt::Write as _;
+
+use crate::figures::css_color;
+use crate::run::RunResult;
+use crate::scenario::ControllerKind;
+
+/// A claim "improves" when the steady-state RMS error drops below this fraction of PD's.
+pub const IMPROVES_BELOW: f64 = 0.8;
+/// "Little effect": the ratio to PD stays within `[1/LITTLE_EFFECT, LITTLE_EFFECT]`.
+pub const LITTLE_EFFECT: f64 = 1.25;
+
+/// Printed under the text table: what the columns mean.
+pub const TABLE_NOTE: &str =
+    "Errors are true plant values: e_s = x1 − x2, e_x = (x1 + x2)/2 − x_d; \
+\"ss\" = steady-state window; settle = time from which |e_s| and |e_x| stay within 10 % above \
+their envelope over the last quarter of the run (0: never above it).\n";
+
+/// Column headers of the table, with units.
+pub const HEADERS: [&str; 14] = [
+    "run",
+    "reference",
+    "controller",
+    "e_s max (µm)",
+    "e_s RMS (µm)",
+    "e_x max (µm)",
+    "e_x RMS (µm)",
+    "ss e_s max (µm)",
+    "ss e_s RMS (µm)",
+    "ss e_x max (µm)",
+    "ss e_x RMS (µm)",
+    "peak |u| (N)",
+    "settle (s)",
+    "status",
+];
+
+/// Machine-friendly CSV header names (SI-derived units in the names).
+pub const CSV_HEADERS: [&str; 16] = [
+    "run",
+    "reference",
+    "controller",
+    "es_max_um",
+    "es_rms_um",
+    "ex_max_um",
+    "ex_rms_um",
+    "ss_t0_s",
+    "ss_t1_s",
+    "ss_es_max_um",
+    "ss_es_rms_um",
+    "ss_ex_max_um",
+    "ss_ex_rms_um",
+    "peak_force_n",
+    "settle_s",
+    "status",
+];
+
+fn um(v: f64) -> String {
+    if !v.is_finite() {
+        "–".into()
+    } else if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else if v.abs() >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn num(v: f64, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.decimals$}")
+    } else {
+        "–".into()
+    }
+}
+
+/// One table row as display strings (errors in µm).
+pub fn row(r: &RunResult) -> Vec<String> {
+    let m = &r.metrics;
+    vec![
+        r.scenario.name.clone(),
+        r.scenario.reference_label.clone(),
+        r.scenario.controller.kind().label().to_string(),
+        um(m.es_whole().max_abs * 1e6),
+        um(m.es_whole().rms * 1e6),
+        um(m.ex_whole().max_abs * 1e6),
+        um(m.ex_whole().rms * 1e6),
+        um(m.es_steady().max_abs * 1e6),
+        um(m.es_steady().rms * 1e6),
+        um(m.ex_steady().max_abs * 1e6),
+        um(m.ex_steady().rms * 1e6),
+        num(m.peak_force_n(), 0),
+        num(m.settle_s(), 2),
+        status(r),
+    ]
+}
+
+fn status(r: &RunResult) -> String {
+    match &r.divergence {
+        Some(_) => format!(
+            "diverged at {:.3} s",
+            r.trace.t_s.last().copied().unwrap_or(0.0)
+        ),
+        None => "ok".into(),
+    }
+}
+
+/// The table as aligned plain text (for the terminal).
+pub fn text_table(runs: &[&RunResult]) -> String {
+    let rows: Vec<Vec<String>> = runs.iter().map(|r| row(r)).collect();
+    let mut w: Vec<usize> = HEADERS.iter().map(|h| h.chars().count()).collect();
+    for r in &rows {
+        for (i, c) in r.iter().enumerate() {
+            w[i] = w[i].max(c.chars().count());
+        }
+    }
+    let mut s = String::new();
+    let line = |cells: &[String], s: &mut String| {
+        for (i, c) in cells.iter().enumerate() {
+            let pad = w[i] - c.chars().count();
+            if i < 3 || i == cells.len() - 1 {
+                let _ = write!(s, "{c}{}", " ".repeat(pad));
+            } else {
+                let _ = write!(s, "{}{c}", " ".repeat(pad));
+            }
+            if i + 1 < cells.len() {
+                s.push_str("  ");
+            }
+        }
+        s.push('\n');
+    };
+    line(
+        &HEADERS.iter().map(|h| h.to_string()).collect::<Vec<_>>(),
+        &mut s,
+    );
+    let total: usize = w.iter().sum::<usize>() + 2 * (w.len() - 1);
+    s.push_str(&"-".repeat(total));
+    s.push('\n');
+    for r in &rows {
+        line(r, &mut s);
+    }
+    s
+}
+
+/// The table as Markdown.
+pub fn markdown_table(runs: &[&RunResult]) -> String {
+    let cell = |c: &str| c.replace('|', "\\|");
+    let mut s = String::new();
+    let heads: Vec<String> = HEADERS.iter().map(|h| cell(h)).collect();
+    let _ = writeln!(s, "| {} |", heads.join(" | "));
+    let align: Vec<&str> = (0..HEADERS.len())
+        .map(|i| if (3..13).contains(&i) { "---:" } else { "---" })
+        .collect();
+    let _ = writeln!(s, "|{}|", align.join("|"));
+    for r in runs {
+        let cells: Vec<String> = row(r).iter().map(|c| cell(c)).collect();
+        let _ = writeln!(s, "| {} |", cells.join(" | "));
+    }
+    s
+}
+
+/// The table as CSV (errors in µm, full precision).
+pub fn csv_table(runs: &[&RunResult]) -> anyhow::Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(CSV_HEADERS)?;
+    for r in runs {
+        let m = &r.metrics;
+        let f = |v: f64| format!("{v}");
+        w.write_record([
+            r.scenario.name.clone(),
+            r.scenario.reference_label.clone(),
+            r.scenario.controller.kind().label().to_string(),
+            f(m.es_whole().max_abs * 1e6),
+            f(m.es_whole().rms * 1e6),
+            f(m.ex_whole().max_abs * 1e6),
+            f(m.ex_whole().rms * 1e6),
+            f(m.steady_window_s.0),
+            f(m.steady_window_s.1),
+            f(m.es_steady().max_abs * 1e6),
+            f(m.es_steady().rms * 1e6),
+            f(m.ex_steady().max_abs * 1e6),
+            f(m.ex_steady().rms * 1e6),
+            f(m.peak_force_n()),
+            f(m.settle_s()),
+            status(r),
+        ])?;
+    }
+    Ok(String::from_utf8(w.into_inner()?)?)
+}
+
+/// One checked claim.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Claim {
+    /// The reference it was checked on.
+    pub reference: String,
+    /// The claim, in words.
+    pub claim: String,
+    /// Whether the numbers support it.
+    pub holds: bool,
+    /// The numbers behind the decision.
+    pub evidence: String,
+}
+
+fn find<'a>(runs: &[&'a RunResult], reference: &str, k: ControllerKind) -> Option<&'a RunResult> {
+    runs.iter()
+        .copied()
+        .find(|r| r.scenario.reference_label == reference && r.scenario.controller.kind() == k)
+}
+
+/// Checks the paper's three claims on every reference that has the four controllers, from the
+/// steady-state RMS errors: CCC improves synchronisation (`e_s` below [`IMPROVES_BELOW`]× PD) but
+/// not tracking (`e_x` within [`LITTLE_EFFECT`]× of PD either way); RSCR improves both; ARSCR
+/// has the lowest `e_s` and `e_x` of the four.
+pub fn verdict(runs: &[&RunResult]) -> Vec<Claim> {
+    let mut refs: Vec<String> = Vec::new();
+    for r in runs {
+        if !refs.contains(&r.scenario.reference_label) {
+            refs.push(r.scenario.reference_label.clone());
+        }
+    }
+    let mut out = Vec::new();
+    for rf in refs {
+        let get = |k| find(runs, &rf, k);
+        let (Some(pd), Some(ccc), Some(rscr), Some(arscr)) = (
+            get(ControllerKind::Pd),
+            get(ControllerKind::Ccc),
+            get(ControllerKind::Rscr),
+            get(ControllerKind::Arscr),
+        ) else {
+            continue;
+        };
+        let es = |r: &RunResult| r.metrics.es_steady().rms;
+        let ex = |r: &RunResult| r.metrics.ex_steady().rms;
+        let (cs, cx) = (es(ccc) / es(pd), ex(ccc) / ex(pd));
+        out.push(Claim {
+            reference: rf.clone(),
+            claim: "CCC improves synchronisation but not tracking".into(),
+            holds: cs < IMPROVES_BELOW && (1.0 / LITTLE_EFFECT..=LITTLE_EFFECT).contains(&cx),
+            evidence: format!("vs PD: e_s RMS ×{cs:.2}, e_x RMS ×{cx:.2}"),
+        });
+        let (rs, rx) = (es(rscr) / es(pd), ex(rscr) / ex(pd));
+        out.push(Claim {
+            reference: rf.clone(),
+            claim: "RSCR improves both synchronisation and tracking".into(),
+            holds: rs < IMPROVES_BELOW && rx < IMPROVES_BELOW,
+            evidence: format!("vs PD: e_s RMS ×{rs:.2}, e_x RMS ×{rx:.2}"),
+        });
+        let others = [pd, ccc, rscr];
+        let best_s = others.iter().map(|r| es(r)).fold(f64::INFINITY, f64::min);
+        let best_x = others.iter().map(|r| ex(r)).fold(f64::INFINITY, f64::min);
+        out.push(Claim {
+            reference: rf.clone(),
+            claim: "ARSCR is best after adaptation".into(),
+            holds: es(arscr) < best_s && ex(arscr) < best_x,
+            evidence: format!(
+                "ARSCR e_s RMS {} µm vs best other {} µm; e_x RMS {} µm vs best other {} µm",
+                um(es(arscr) * 1e6),
+                um(best_s * 1e6),
+                um(ex(arscr) * 1e6),
+                um(best_x * 1e6)
+            ),
+        });
+    }
+    out
+}
+
+/// The verdict as text lines.
+pub fn verdict_text(claims: &[Claim], window: (f64, f64)) -> String {
+    let mut s = format!(
+        "Verdict on the paper's claims (steady-state RMS over [{}, {}] s):\n",
+        window.0, window.1
+    );
+    for c in claims {
+        let _ = writeln!(
+            s,
+            "  {:<3} {:<50} {:<14} {}",
+            c.reference,
+            c.claim,
+            if c.holds { "HOLDS" } else { "DOES NOT HOLD" },
+            c.evidence
+        );
+    }
+    s
+}
+
+/// Escapes text for HTML.
+pub fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// A rendered figure for the report: its title, file stem and SVG markup.
+#[derive(Clone, Debug)]
+pub struct RenderedFigure {
+    /// Title (caption).
+    pub title: String,
+    /// File stem (the SVG and PNG files share it).
+    pub name: String,
+    /// The SVG document.
+    pub svg: String,
+}
+
+/// Everything the HTML report shows.
+pub struct ReportInput<'a> {
+    /// Page title.
+    pub title: &'a str,
+    /// The command that produced it.
+    pub command: &'a str,
+    /// The runs, in table order.
+    pub runs: &'a [&'a RunResult],
+    /// The verdict (may be empty).
+    pub claims: &'a [Claim],
+    /// Figures, in display order.
+    pub figures: &'a [RenderedFigure],
+    /// Free text paragraphs (notes, assumptions).
+    pub notes: &'a [String],
+}
+
+fn strip_xml_prolog(svg: &str) -> &str {
+    match svg.find("<svg") {
+        Some(i) => &svg[i..],
+        None => svg,
+    }
+}
+
+/// The self-contained HTML report: no external resources; figures are inline SVG.
+pub fn html(inp: &ReportInput<'_>) -> String {
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
+         <title>{t}</title><style>\
+         body{{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1480px;margin:2em auto;padding:0 1em;color:#222}}\
+         table{{border-collapse:collapse;margin:1em 0;font-size:0.9em}}\
+         th,td{{border:1px solid #ccc;padding:0.3em 0.6em}}td.n{{text-align:right;font-variant-numeric:tabular-nums}}\
+         th{{background:#f3f3f3}}figure{{margin:1.5em 0}}figure svg{{max-width:100%;height:auto}}\
+         figcaption{{font-weight:bold;margin-bottom:0.3em}}pre{{background:#f7f7f7;padding:0.8em;overflow-x:auto}}\
+         .ok{{color:#1a7f37;font-weight:bold}}.no{{color:#b42318;font-weight:bold}}\
+         .sw{{display:inline-block;width:0.9em;height:0.9em;margin-right:0.4em;vertical-align:middle}}\
+         nav a{{margin-right:1em}}</style></head><body>\n<h1>{t}</h1>\n\
+         <p>Produced by <code>{c}</code> (gantry {v}). Errors are true plant values in µm; \
+         “ss” columns cover the steady-state window; settle is when both errors stay within 10 % \
+         of their final-quarter envelope.</p>\n\
+         <nav><a href=\"#table\">Table</a><a href=\"#verdict\">Verdict</a>\
+         <a href=\"#figures\">Figures</a><a href=\"#runs\">Scenarios and gains</a></nav>\n",
+        t = esc(inp.title),
+        c = esc(inp.command),
+        v = env!("CARGO_PKG_VERSION"),
+    );
+    for n in inp.notes {
+        let _ = writeln!(h, "<p>{}</p>", esc(n));
+    }
+    h.push_str("<h2 id=\"table\">Comparison table</h2>\n<table><tr>");
+    for hd in HEADERS {
+        let _ = write!(h, "<th>{}</th>", esc(hd));
+    }
+    h.push_str("</tr>\n");
+    for r in inp.runs {
+        h.push_str("<tr>");
+        for (i, c) in row(r).iter().enumerate() {
+            if i == 2 {
+                let _ = write!(
+                    h,
+                    "<td><span class=\"sw\" style=\"background:{}\"></span>{}</td>",
+                    css_color(r.scenario.controller.kind()),
+                    esc(c)
+                );
+            } else if (3..13).contains(&i) {
+                let _ = write!(h, "<td class=\"n\">{}</td>", esc(c));
+            } else {
+                let _ = write!(h, "<td>{}</td>", esc(c));
+            }
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+    for r in inp.runs {
+        if let Some(d) = &r.divergence {
+            let _ = writeln!(h, "<p class=\"no\">{}</p>", esc(d));
+        }
+    }
+    h.push_str("<h2 id=\"verdict\">Verdict on the paper's claims</h2>\n");
+    if inp.claims.is_empty() {
+        h.push_str(
+            "<p>No reference has all four controllers (PD, CCC, RSCR, ARSCR): no verdict.</p>\n",
+        );
+    } else {
+        h.push_str("<table><tr><th>reference</th><th>claim</th><th>result</th><th>evidence (steady-state RMS)</th></tr>\n");
+        for c in inp.claims {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td class=\"{}\">{}</td><td>{}</td></tr>",
+                esc(&c.reference),
+                esc(&c.claim),
+                if c.holds { "ok" } else { "no" },
+                if c.holds { "holds" } else { "does not hold" },
+                esc(&c.evidence)
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    h.push_str("<h2 id=\"figures\">Figures</h2>\n");
+    for f in inp.figures {
+        let _ = writeln!(
+            h,
+            "<figure id=\"{n}\"><figcaption>{t} <small>({n}.svg, {n}.png)</small></figcaption>\n{s}\n</figure>",
+            n = esc(&f.name),
+            t = esc(&f.title),
+            s = strip_xml_prolog(&f.svg)
+        );
+    }
+    h.push_str("<h2 id=\"runs\">Scenarios and gains</h2>\n");
+    for r in inp.runs {
+        let sc = &r.scenario;
+        let p = &sc.sim.plant;
+        let _ = writeln!(
+            h,
+            "<h3>{}</h3><p>{}</p><p>file: <code>{}</code>; simulated {} s in {:.3} s wall time</p>",
+            esc(&sc.name),
+            esc(&sc.description),
+            esc(&sc.file),
+            r.trace.t_s.last().copied().unwrap_or(0.0),
+            r.wall_s
+        );
+        h.push_str("<table><tr><th>controller parameter</th><th>value</th></tr>");
+        let _ = write!(
+            h,
+            "<tr><td>controller</td><td>{}</td></tr>",
+            esc(sc.controller.kind().label())
+        );
+        for (k, v) in sc.controller.gain_rows() {
+            let _ = write!(h, "<tr><td>{}</td><td>{}</td></tr>", esc(&k), esc(&v));
+        }
+        h.push_str("</table>\n");
+        let _ = writeln!(
+            h,
+            "<table><tr><th>plant (true)</th><th>value</th></tr>\
+             <tr><td>m1, m2, mb, mh (kg)</td><td>{}, {}, {}, {}</td></tr>\
+             <tr><td>B1, B2 (N·s/m)</td><td>{}, {}</td></tr>\
+             <tr><td>A1, A2 (N)</td><td>{}, {}</td></tr>\
+             <tr><td>kr (N·m/rad), kL (N/m)</td><td>{}, {}</td></tr>\
+             <tr><td>L_b (m), friction sign width (m/s)</td><td>{}, {}</td></tr>\
+             <tr><td>Ts (s), RK4 sub-steps, delay</td><td>{}, {}, {}</td></tr>\
+             <tr><td>encoder (m), noise (m), velocity</td><td>{}, {}, {:?}{}</td></tr>\
+             <tr><td>force limit (N)</td><td>{:?}</td></tr>\
+             <tr><td>end-effector</td><td>{:?}</td></tr>\
+             <tr><td>disturbance</td><td>{:?}</td></tr></table>",
+            p.m1_kg,
+            p.m2_kg,
+            p.mb_kg,
+            p.mh_kg,
+            p.viscous_n_s_per_m[0],
+            p.viscous_n_s_per_m[1],
+            p.coulomb_n[0],
+            p.coulomb_n[1],
+            p.kr_nm_per_rad,
+            p.kl_n_per_m,
+            p.lb_m,
+            p.friction_width_mps,
+            sc.sim.ts_s,
+            sc.sim.substeps,
+            sc.sim.computation_delay,
+            sc.sim.sensors.resolution_m,
+            sc.sim.sensors.noise_std_m,
+            sc.sim.sensors.velocity,
+            if sc.sim.sensors.ideal {
+                " (ideal sensors)"
+            } else {
+                ""
+            },
+            sc.sim.limits.peak_n,
+            sc.sim.end_effector,
+            sc.sim.disturbance,
+        );
+        let _ = writeln!(
+            h,
+            "<details><summary>scenario file</summary><pre>{}</pre></details>",
+            esc(&sc.source)
+        );
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::RunMetrics;
+    use crate::run::trace_of;
+    use crate::scenario::{load_str, Overrides};
+    use gantry_sim::{Sample, SimLog};
+    use std::path::Path;
+
+    /// A run of `kind` on S1 whose errors are the constants `es`, `ex` (m).
+    fn fake(kind: &str, es: f64, ex: f64) -> RunResult {
+        let src = format!("duration_s = 1\ncontroller.kind = \"{kind}\"\n");
+        let sc = load_str("t.toml", kind, &src, Path::new("."), Overrides::default()).unwrap();
+        let mut log = SimLog::with_capacity(0.01, "fake", 101);
+        for k in 0..=100 {
+            log.samples.push(Sample {
+                t: k as f64 * 0.01,
+                e_s: es,
+                e_x: ex,
+                ..Sample::default()
+            });
+        }
+        RunResult {
+            metrics: RunMetrics::compute(&log, sc.steady_window_s),
+            trace: trace_of(&log),
+            scenario: sc,
+            log,
+            epsilon_eff_w: Vec::new(),
+            divergence: None,
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn verdict_follows_the_numbers() {
+        let runs = [
+            fake("pd", 100e-6, 300e-6),
+            fake("ccc", 40e-6, 310e-6),
+            fake("rscr", 20e-6, 20e-6),
+            fake("arscr", 1e-6, 3e-6),
+        ];
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let v = verdict(&refs);
+        assert_eq!(v.len(), 3);
+        assert!(v.iter().all(|c| c.holds && c.reference == "S1"), "{v:?}");
+        assert!(v[0].evidence.contains("×0.40"), "{}", v[0].evidence);
+
+        // CCC that also halves tracking, RSCR worse than PD on sync, ARSCR not best on e_x.
+        let runs = [
+            fake("pd", 100e-6, 300e-6),
+            fake("ccc", 40e-6, 150e-6),
+            fake("rscr", 120e-6, 20e-6),
+            fake("arscr", 1e-6, 30e-6),
+        ];
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let v = verdict(&refs);
+        assert!(v.iter().all(|c| !c.holds), "{v:?}");
+        let text = verdict_text(&v, (0.5, 1.0));
+        assert_eq!(text.matches("DOES NOT HOLD").count(), 3, "{text}");
+
+        // Without all four controllers there is nothing to judge.
+        assert!(verdict(&refs[..3]).is_empty());
+    }
+
+    #[test]
+    fn tables_have_a_row_per_run() {
+        let runs = [fake("pd", 1e-6, 2e-6), fake("arscr", 0.5e-6, 1e-6)];
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let md = markdown_table(&refs);
+        assert_eq!(md.lines().count(), 4);
+        assert!(md.contains("peak \\|u\\| (N)"), "{md}");
+        for line in md.lines() {
+            let unescaped = line.replace("\\|", "").matches('|').count();
+            assert_eq!(unescaped, HEADERS.len() + 1, "{line}");
+        }
+        assert!(
+            md.contains("| pd | S1 | PD | 1.00 | 1.00 | 2.00 | 2.00 |"),
+            "{md}"
+        );
+        let csv = csv_table(&refs).unwrap();
+        assert_eq!(csv.lines().count(), 3);
+        let txt = text_table(&refs);
+        assert!(txt.lines().all(|l| !l.is_empty()));
+        let html = html(&ReportInput {
+            title: "t <&>",
+            command: "gantry",
+            runs: &refs,
+            claims: &[],
+            figures: &[],
+            notes: &[],
+        });
+        assert!(html.contains("t &lt;&amp;&gt;"));
+        assert!(html.contains("No reference has all four controllers"));
+    }
+}

@@ -1,0 +1,155 @@
+//! Running a scenario in the simulator and collecting what the outputs need.
+
+use std::time::Instant;
+
+use gantry_core::control::{
+    Arscr, Ccc, Command, Controller, MasterSlave, Measurement, Pd, Signals,
+};
+use gantry_core::trajectory::RefSample;
+use gantry_sim::{run_closed_loop, run_open_loop, SimError, SimLog};
+
+use crate::metrics::RunMetrics;
+use crate::scenario::{ControllerSpec, Scenario};
+use crate::trace::Trace;
+
+/// Forwards to a controller and records, per sample, the signals the simulator's log does not
+/// keep (ARSCR's effective `ε`). Allocation happens only in this CLI-side wrapper.
+struct Recorder {
+    inner: Box<dyn Controller + Send>,
+    epsilon_eff_w: Vec<f64>,
+}
+
+impl Controller for Recorder {
+    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        let c = self.inner.update(t_s, m, r);
+        self.epsilon_eff_w.push(self.inner.signals().epsilon_eff_w);
+        c
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+        self.epsilon_eff_w.clear();
+    }
+
+    fn signals(&self) -> Signals {
+        self.inner.signals()
+    }
+
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+}
+
+/// The result of one run (complete, or cut short by a divergence).
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// The scenario that was run.
+    pub scenario: Scenario,
+    /// The simulator's log (up to the divergence, if any).
+    pub log: SimLog,
+    /// The same signals as column vectors, for figures.
+    pub trace: Trace,
+    /// ARSCR/RSCR effective `ε` of inequality (27) per sample, W (empty for other controllers).
+    pub epsilon_eff_w: Vec<f64>,
+    /// Table metrics.
+    pub metrics: RunMetrics,
+    /// What diverged and when, if the run stopped early.
+    pub divergence: Option<String>,
+    /// Wall-clock time of the simulation, s.
+    pub wall_s: f64,
+}
+
+/// Builds the controller of `spec` (parameters were validated when the scenario was loaded).
+pub fn build_controller(
+    spec: &ControllerSpec,
+    sc: &Scenario,
+) -> Result<Option<Box<dyn Controller + Send>>, gantry_core::ParamError> {
+    let lim = sc.sim.limits;
+    Ok(Some(match spec {
+        ControllerSpec::Pd(g) => Box::new(Pd::new(*g, lim)?),
+        ControllerSpec::Ccc(g) => Box::new(Ccc::new(*g, lim)?),
+        ControllerSpec::MasterSlave(g) => Box::new(MasterSlave::new(*g, lim)?),
+        ControllerSpec::Rscr(p) => Box::new(Arscr::rscr(*p, lim)?),
+        ControllerSpec::Arscr(p) => Box::new(Arscr::new(*p, lim)?),
+        ControllerSpec::OpenLoop(_) => return Ok(None),
+    }))
+}
+
+/// Converts the simulator's log into column vectors.
+pub fn trace_of(log: &SimLog) -> Trace {
+    let s = &log.samples;
+    let col = |f: fn(&gantry_sim::Sample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
+    let has_xi = s.first().is_some_and(|r| r.xi_hat[0].is_finite());
+    let has_v = s.first().is_some_and(|r| r.lyapunov.is_finite());
+    Trace {
+        t_s: col(|r| r.t),
+        x1_m: col(|r| r.x1),
+        x2_m: col(|r| r.x2),
+        x_m: col(|r| r.x),
+        x_ref_m: col(|r| r.x_ref),
+        e_s_m: col(|r| r.e_s),
+        e_x_m: col(|r| r.e_x),
+        u1_n: col(|r| r.u1),
+        u2_n: col(|r| r.u2),
+        h_m: col(|r| r.h),
+        xi_hat: if has_xi {
+            s.iter().map(|r| r.xi_hat).collect()
+        } else {
+            Vec::new()
+        },
+        lyapunov: if has_v {
+            col(|r| r.lyapunov)
+        } else {
+            Vec::new()
+        },
+        lambda_per_s: if has_v { col(|r| r.lambda) } else { Vec::new() },
+    }
+}
+
+/// Runs a scenario. A divergence is not an error here: the result carries the partial log and
+/// [`RunResult::divergence`]. An `Err` means the configuration was rejected by the simulator
+/// or a controller (a message naming the field).
+pub fn run(sc: &Scenario) -> Result<RunResult, String> {
+    let start = Instant::now();
+    let ctrl = build_controller(&sc.controller, sc)
+        .map_err(|e| format!("controller.{}.{e}", sc.controller.kind().key()))?;
+    let (outcome, eps) = match (ctrl, &sc.controller) {
+        (Some(inner), _) => {
+            let mut rec = Recorder {
+                inner,
+                epsilon_eff_w: Vec::with_capacity(sc.sim.n_intervals() as usize + 1),
+            };
+            let r = run_closed_loop(&sc.sim, &mut rec);
+            (r, rec.epsilon_eff_w)
+        }
+        (None, ControllerSpec::OpenLoop(o)) => (run_open_loop(&sc.sim, o), Vec::new()),
+        (None, _) => return Err("no controller".into()),
+    };
+    let (log, divergence) = match outcome {
+        Ok(log) => (log, None),
+        Err(SimError::Diverged(d)) => {
+            let msg = format!(
+                "{} diverged: {} = {} at t = {:.4} s (limit {}); the log up to there is kept",
+                sc.name, d.signal, d.value, d.t_s, d.limit
+            );
+            (d.log, Some(msg))
+        }
+        Err(SimError::Config(e)) => return Err(e.to_string()),
+    };
+    let eps = if eps.iter().any(|e| e.is_finite()) {
+        eps
+    } else {
+        Vec::new()
+    };
+    let trace = trace_of(&log);
+    let metrics = RunMetrics::compute(&log, sc.steady_window_s);
+    Ok(RunResult {
+        scenario: sc.clone(),
+        log,
+        trace,
+        epsilon_eff_w: eps,
+        metrics,
+        divergence,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
