@@ -266,7 +266,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
                     100.0 * within
                 ),
                 "t (s)",
-                "V (J, log)",
+                "V (SI: z1 in m, z2 in m/s; log)",
             )
             .log()
             .with(Series::line("V(t)", c, pts(&tr.t_s, &tr.lyapunov, 1.0)));

@@ -70,7 +70,7 @@ pub struct SimConfig {
     /// RK4 sub-steps per sample. Default [`DEFAULT_SUBSTEPS`]. Range: 1 ..= 10 000.
     pub substeps: u32,
     /// Length of the run, s; the run has `n = round(duration/Ts)` intervals and logs the
-    /// `n + 1` samples `t = k·Ts`, `k = 0..=n`. Default 20. Range: ≥ Ts, n ≤ 10⁹.
+    /// `n + 1` samples `t = k·Ts`, `k = 0..=n`. Default 20. Range: ≥ Ts, n ≤ [`MAX_SAMPLES`].
     pub duration_s: f64,
     /// One-sample computation delay: the command computed at `t_k` is applied on
     /// `[t_{k+1}, t_{k+2})` (zero force on the first interval). Default false (the command acts
@@ -276,8 +276,10 @@ fn trajectory_ok(field: &str, tr: &Trajectory) -> Result<(), ConfigError> {
     finite(&format!("{field}.acc_mps2(0)"), s.acc_mps2)
 }
 
-/// Largest number of samples a run may have (memory for the log).
-pub const MAX_SAMPLES: u64 = 1_000_000_000;
+/// Largest number of samples a run may have: the log keeps every sample (280 bytes each), so
+/// 2·10⁷ samples (10 000 s at 0.5 ms) is about 5.6 GB — beyond that a run would exhaust memory
+/// rather than fail cleanly.
+pub const MAX_SAMPLES: u64 = 20_000_000;
 
 impl SimConfig {
     /// Number of sample intervals `n = round(duration/Ts)`; the log has `n + 1` rows.

@@ -282,6 +282,14 @@ fn invalid_config_names_the_field() {
         }),
         "duration_s"
     );
+    // A run whose log would not fit in memory is refused before anything is allocated.
+    assert_eq!(
+        config_field(SimConfig {
+            duration_s: 1e5,
+            ..d
+        }),
+        "duration_s"
+    );
     let mut c = d;
     c.plant.m1_kg = -3.0;
     assert_eq!(config_field(c), "plant.m1_kg");

@@ -59,7 +59,7 @@ use nalgebra::{Matrix2, Matrix4, Vector2};
 
 use super::guard::{GuardParams, MeasurementGuard};
 use super::projection::BoxProjection;
-use super::{limit, rejected_signals, Command, Controller, Measurement, Signals};
+use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
 use crate::design::{self, DesignSignals, Xi};
 use crate::error::ParamError;
 use crate::model::beam_from_motor;
@@ -475,18 +475,14 @@ impl Controller for Arscr {
             self.proj.step(&mut self.xi_hat, &rate, p.ts_s);
         }
         self.sig = Signals {
-            e_m: [m.x_m[0] - r.pos_m, m.x_m[1] - r.pos_m],
-            e_s_m: m.x_m[0] - m.x_m[1],
-            e_x_m: 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m,
             z1: [z1[0], z1[1]],
             z2: [z2[0], z2[1]],
             xi_hat: self.xi_hat,
             lyapunov: lyap,
             lambda_per_s: lambda,
-            u_unsat_n: u,
-            measurement_rejected: false,
             robust_gain: g,
             epsilon_eff_w: eps_eff,
+            ..tracking_signals(m, r, u)
         };
         self.guard.record_command(u_n);
         Command { u_n }

@@ -17,7 +17,7 @@
 //! alone can never demand more than the motor delivers. The paper uses `K_I = 0`.
 
 use super::guard::{GuardParams, MeasurementGuard};
-use super::{limit, rejected_signals, Command, Controller, Measurement, Signals};
+use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
 use crate::error::ParamError;
 use crate::params::{finite, non_negative, positive, ForceLimits};
 use crate::trajectory::RefSample;
@@ -164,13 +164,7 @@ impl Controller for Ccc {
                 }
             }
         }
-        self.sig = Signals {
-            e_m: [-e[0], -e[1]],
-            e_s_m: m.x_m[0] - m.x_m[1],
-            e_x_m: 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m,
-            u_unsat_n: u,
-            ..Signals::default()
-        };
+        self.sig = tracking_signals(m, r, u);
         self.guard.record_command(u_n);
         Command { u_n }
     }

@@ -11,7 +11,9 @@
 //! N·s/m.
 
 use super::guard::{GuardParams, MeasurementGuard};
-use super::{limit, rejected_signals, Command, Controller, Measurement, PdGains, Signals};
+use super::{
+    limit, rejected_signals, tracking_signals, Command, Controller, Measurement, PdGains, Signals,
+};
 use crate::error::ParamError;
 use crate::params::ForceLimits;
 use crate::trajectory::RefSample;
@@ -64,13 +66,7 @@ impl Controller for MasterSlave {
             g.kp_n_per_m[1] * (m.x_m[0] - m.x_m[1]) + g.kd_n_s_per_m[1] * (m.v_mps[0] - m.v_mps[1]),
         ];
         let u_n = limit(&self.limits, u);
-        self.sig = Signals {
-            e_m: [m.x_m[0] - r.pos_m, m.x_m[1] - r.pos_m],
-            e_s_m: m.x_m[0] - m.x_m[1],
-            e_x_m: 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m,
-            u_unsat_n: u,
-            ..Signals::default()
-        };
+        self.sig = tracking_signals(m, r, u);
         self.guard.record_command(u_n);
         Command { u_n }
     }

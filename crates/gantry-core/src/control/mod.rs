@@ -57,7 +57,8 @@ pub struct Signals {
     pub z2: [f64; 2],
     /// Parameter estimate `ξ̂` (units of [`crate::params::XI_UNITS`]).
     pub xi_hat: [f64; 9],
-    /// Lyapunov function `V = ½z1ᵀMz1 + ½z2ᵀMz2` of Eq. (29), J-like units.
+    /// Lyapunov function `V = ½z1ᵀMz1 + ½z2ᵀMz2` of Eq. (29), in mixed SI units as the paper
+    /// defines it (the `z1` part in kg·m², the `z2` part in J).
     pub lyapunov: f64,
     /// Decay rate `λ = 2σmin(Λ2)/σmax(M)` of Theorem 1, 1/s.
     pub lambda_per_s: f64,
@@ -190,6 +191,18 @@ pub(crate) fn rejected_signals(u_n: [f64; 2]) -> Signals {
     Signals {
         measurement_rejected: true,
         u_unsat_n: u_n,
+        ..Signals::default()
+    }
+}
+
+/// The errors every controller reports, as measured: `x_i − x_d`, `e_s = x1 − x2`,
+/// `e_x = (x1 + x2)/2 − x_d`, with the unsaturated command; other fields NaN.
+pub(crate) fn tracking_signals(m: &Measurement, r: &RefSample, u_unsat_n: [f64; 2]) -> Signals {
+    Signals {
+        e_m: [m.x_m[0] - r.pos_m, m.x_m[1] - r.pos_m],
+        e_s_m: m.x_m[0] - m.x_m[1],
+        e_x_m: 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m,
+        u_unsat_n,
         ..Signals::default()
     }
 }

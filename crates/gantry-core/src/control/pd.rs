@@ -2,7 +2,7 @@
 //! `u_i = kP_i·(x_d − x_i) + kD_i·(ẋ_d − ẋ_i)`.
 
 use super::guard::{GuardParams, MeasurementGuard};
-use super::{limit, rejected_signals, Command, Controller, Measurement, Signals};
+use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
 use crate::error::ParamError;
 use crate::params::{non_negative, ForceLimits};
 use crate::trajectory::RefSample;
@@ -98,18 +98,11 @@ impl Controller for Pd {
             self.sig = rejected_signals(u);
             return Command { u_n: u };
         }
-        let mut sig = Signals::default();
-        let mut u = [0.0; 2];
-        for (i, ui) in u.iter_mut().enumerate() {
-            let e = m.x_m[i] - r.pos_m;
-            let ed = m.v_mps[i] - r.vel_mps;
-            sig.e_m[i] = e;
-            *ui = -self.gains.kp_n_per_m[i] * e - self.gains.kd_n_s_per_m[i] * ed;
-        }
-        sig.e_s_m = m.x_m[0] - m.x_m[1];
-        sig.e_x_m = 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m;
-        sig.u_unsat_n = u;
-        self.sig = sig;
+        let g = &self.gains;
+        let u: [f64; 2] = core::array::from_fn(|i| {
+            g.kp_n_per_m[i] * (r.pos_m - m.x_m[i]) + g.kd_n_s_per_m[i] * (r.vel_mps - m.v_mps[i])
+        });
+        self.sig = tracking_signals(m, r, u);
         let u_n = limit(&self.limits, u);
         self.guard.record_command(u_n);
         Command { u_n }
