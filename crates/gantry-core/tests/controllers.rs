@@ -425,6 +425,35 @@ fn all_controllers() -> Vec<AnyController> {
     ]
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// Every controller, fed arbitrary sequences of measurements *and* references (NaN, ±∞,
+    /// huge, ordinary), returns a finite command within the force limit at every sample.
+    #[test]
+    fn every_controller_is_finite_and_limited_for_any_input(
+        xs in proptest::collection::vec(proptest::array::uniform9(wild_f64()), 1..40),
+    ) {
+        for mut c in all_controllers() {
+            for (k, x) in xs.iter().enumerate() {
+                let t = k as f64 * 5e-4;
+                let m = Measurement {
+                    x_m: [x[0] * 1e-3, x[1] * 1e-3],
+                    v_mps: [x[2] * 1e-3, x[3] * 1e-3],
+                    h_m: x[4] * 1e-3,
+                    hd_mps: x[5] * 1e-3,
+                };
+                let r = RefSample { pos_m: x[6] * 1e-3, vel_mps: x[7] * 1e-3, acc_mps2: x[8] };
+                let u = c.update(t, &m, &r).u_n;
+                prop_assert!(
+                    u.iter().all(|v| v.is_finite() && v.abs() <= 4000.0),
+                    "{} gave {u:?} at sample {k}", c.name()
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn absurd_measurements_give_finite_limited_commands() {
     // 5 cm first: a jump test only means something right after good samples (the allowance
