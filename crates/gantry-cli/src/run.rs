@@ -2,43 +2,12 @@
 
 use std::time::Instant;
 
-use gantry_core::control::{
-    Arscr, Ccc, Command, Controller, MasterSlave, Measurement, Pd, Signals,
-};
-use gantry_core::trajectory::RefSample;
+use gantry_core::control::{Arscr, Ccc, Controller, MasterSlave, Pd};
 use gantry_sim::{run_closed_loop, run_open_loop, SimError, SimLog};
 
 use crate::metrics::RunMetrics;
 use crate::scenario::{ControllerSpec, Scenario};
 use crate::trace::Trace;
-
-/// Forwards to a controller and records, per sample, the signals the simulator's log does not
-/// keep (ARSCR's effective `ε`). Allocation happens only in this CLI-side wrapper.
-struct Recorder {
-    inner: Box<dyn Controller + Send>,
-    epsilon_eff_w: Vec<f64>,
-}
-
-impl Controller for Recorder {
-    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
-        let c = self.inner.update(t_s, m, r);
-        self.epsilon_eff_w.push(self.inner.signals().epsilon_eff_w);
-        c
-    }
-
-    fn reset(&mut self) {
-        self.inner.reset();
-        self.epsilon_eff_w.clear();
-    }
-
-    fn signals(&self) -> Signals {
-        self.inner.signals()
-    }
-
-    fn name(&self) -> &'static str {
-        self.inner.name()
-    }
-}
 
 /// The result of one run (complete, or cut short by a divergence).
 #[derive(Clone, Debug)]
@@ -113,16 +82,9 @@ pub fn run(sc: &Scenario) -> Result<RunResult, String> {
     let start = Instant::now();
     let ctrl = build_controller(&sc.controller, sc)
         .map_err(|e| format!("controller.{}.{e}", sc.controller.kind().key()))?;
-    let (outcome, eps) = match (ctrl, &sc.controller) {
-        (Some(inner), _) => {
-            let mut rec = Recorder {
-                inner,
-                epsilon_eff_w: Vec::with_capacity(sc.sim.n_intervals() as usize + 1),
-            };
-            let r = run_closed_loop(&sc.sim, &mut rec);
-            (r, rec.epsilon_eff_w)
-        }
-        (None, ControllerSpec::OpenLoop(o)) => (run_open_loop(&sc.sim, o), Vec::new()),
+    let outcome = match (ctrl, &sc.controller) {
+        (Some(mut c), _) => run_closed_loop(&sc.sim, c.as_mut()),
+        (None, ControllerSpec::OpenLoop(o)) => run_open_loop(&sc.sim, o),
         (None, _) => return Err("no controller".into()),
     };
     let (log, divergence) = match outcome {
@@ -136,8 +98,8 @@ pub fn run(sc: &Scenario) -> Result<RunResult, String> {
         }
         Err(SimError::Config(e)) => return Err(e.to_string()),
     };
-    let eps = if eps.iter().any(|e| e.is_finite()) {
-        eps
+    let eps = if log.samples.iter().any(|r| r.epsilon_eff.is_finite()) {
+        log.samples.iter().map(|r| r.epsilon_eff).collect()
     } else {
         Vec::new()
     };

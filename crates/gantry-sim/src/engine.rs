@@ -270,6 +270,7 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
             f_h,
             lyapunov: sig.lyapunov,
             lambda: sig.lambda_per_s,
+            epsilon_eff: sig.epsilon_eff_w,
             xi_hat: sig.xi_hat,
         });
         if k == n {

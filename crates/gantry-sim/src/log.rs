@@ -61,12 +61,15 @@ pub struct Sample {
     pub lyapunov: f64,
     /// Controller's decay rate `λ`, 1/s; NaN if it has none.
     pub lambda: f64,
+    /// ARSCR/RSCR effective `ε` of inequality (27) with the capped robust gain, W; NaN if the
+    /// controller has none.
+    pub epsilon_eff: f64,
     /// Controller's parameter estimate `ξ̂` (units of `XI_UNITS`); NaN if it has none.
     pub xi_hat: [f64; 9],
 }
 
 /// Number of CSV columns.
-pub const N_COLUMNS: usize = 34;
+pub const N_COLUMNS: usize = 35;
 
 /// CSV header names, in column order (`xi_hat_<name>` for the nine `ξ̂` entries).
 pub const CSV_HEADER: [&str; N_COLUMNS] = [
@@ -95,6 +98,7 @@ pub const CSV_HEADER: [&str; N_COLUMNS] = [
     "f_h",
     "lyapunov",
     "lambda",
+    "epsilon_eff",
     "xi_hat_m1",
     "xi_hat_m2",
     "xi_hat_mb",
@@ -139,6 +143,7 @@ impl Sample {
             self.f_h,
             self.lyapunov,
             self.lambda,
+            self.epsilon_eff,
             x[0],
             x[1],
             x[2],
