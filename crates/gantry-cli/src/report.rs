@@ -433,7 +433,7 @@ pub fn html(inp: &ReportInput<'_>) -> String {
             "<tr><td>controller</td><td>{}</td></tr>",
             esc(sc.controller.kind().label())
         );
-        for (k, v) in sc.controller.gain_rows() {
+        for (k, v) in sc.controller_rows() {
             let _ = write!(h, "<tr><td>{}</td><td>{}</td></tr>", esc(&k), esc(&v));
         }
         h.push_str("</table>\n");

@@ -28,18 +28,21 @@ pub struct RunResult {
     pub wall_s: f64,
 }
 
-/// Builds the controller of `spec` (parameters were validated when the scenario was loaded).
+/// Builds the controller of `spec` with the scenario's measurement-guard thresholds
+/// ([`Scenario::guard`], the defaults when `None`); parameters were validated when the scenario
+/// was loaded. `Ok(None)` for open loop.
 pub fn build_controller(
     spec: &ControllerSpec,
     sc: &Scenario,
 ) -> Result<Option<Box<dyn Controller + Send>>, gantry_core::ParamError> {
     let lim = sc.sim.limits;
+    let guard = sc.guard.unwrap_or_default();
     Ok(Some(match spec {
-        ControllerSpec::Pd(g) => Box::new(Pd::new(*g, lim)?),
-        ControllerSpec::Ccc(g) => Box::new(Ccc::new(*g, lim)?),
-        ControllerSpec::MasterSlave(g) => Box::new(MasterSlave::new(*g, lim)?),
-        ControllerSpec::Rscr(p) => Box::new(Arscr::rscr(*p, lim)?),
-        ControllerSpec::Arscr(p) => Box::new(Arscr::new(*p, lim)?),
+        ControllerSpec::Pd(g) => Box::new(Pd::new(*g, lim)?.with_guard(guard)?),
+        ControllerSpec::Ccc(g) => Box::new(Ccc::new(*g, lim)?.with_guard(guard)?),
+        ControllerSpec::MasterSlave(g) => Box::new(MasterSlave::new(*g, lim)?.with_guard(guard)?),
+        ControllerSpec::Rscr(p) => Box::new(Arscr::rscr(*p, lim)?.with_guard(guard)?),
+        ControllerSpec::Arscr(p) => Box::new(Arscr::new(*p, lim)?.with_guard(guard)?),
         ControllerSpec::OpenLoop(_) => return Ok(None),
     }))
 }
@@ -80,6 +83,9 @@ pub fn trace_of(log: &SimLog) -> Trace {
 /// or a controller (a message naming the field).
 pub fn run(sc: &Scenario) -> Result<RunResult, String> {
     let start = Instant::now();
+    if let Some(g) = &sc.guard {
+        g.validate().map_err(|e| format!("controller.guard.{e}"))?;
+    }
     let ctrl = build_controller(&sc.controller, sc)
         .map_err(|e| format!("controller.{}.{e}", sc.controller.kind().key()))?;
     let outcome = match (ctrl, &sc.controller) {
@@ -114,4 +120,53 @@ pub fn run(sc: &Scenario) -> Result<RunResult, String> {
         divergence,
         wall_s: start.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use gantry_core::control::Measurement;
+    use gantry_core::trajectory::RefSample;
+
+    use super::*;
+    use crate::scenario::{load_str, Overrides};
+
+    fn scenario(src: &str) -> Scenario {
+        load_str("t.toml", "t", src, Path::new("."), Overrides::default()).unwrap()
+    }
+
+    /// Whether the controller of `src` rejects a first sample with a 0.1 mm skew.
+    fn rejects_skewed_sample(src: &str) -> bool {
+        let sc = scenario(src);
+        let mut c = build_controller(&sc.controller, &sc)
+            .unwrap()
+            .expect("a closed-loop controller");
+        let m = Measurement {
+            x_m: [1e-4, 0.0],
+            ..Default::default()
+        };
+        c.update(0.0, &m, &RefSample::default());
+        c.signals().measurement_rejected
+    }
+
+    #[test]
+    fn guard_table_reaches_every_built_controller() {
+        for kind in ["pd", "ccc", "master_slave", "rscr", "arscr"] {
+            let plain = format!("[controller]\nkind = \"{kind}\"\n");
+            assert!(!rejects_skewed_sample(&plain), "{kind}: default guard");
+            let tight = format!("{plain}[controller.guard]\nmax_skew_m = 1e-5\n");
+            assert!(rejects_skewed_sample(&tight), "{kind}: max_skew_m = 1e-5");
+        }
+    }
+
+    #[test]
+    fn open_loop_builds_no_controller_and_has_no_guard() {
+        let sc =
+            scenario("[controller]\nkind = \"open_loop\"\n[controller.guard]\nmax_skew_m = 1\n");
+        assert!(sc.guard.is_none());
+        assert!(build_controller(&sc.controller, &sc).unwrap().is_none());
+        assert_eq!(sc.notes.len(), 1, "{:?}", sc.notes);
+        assert!(sc.notes[0].contains("[controller.guard] is not used"));
+    }
 }

@@ -136,6 +136,7 @@ fn example_is_a_valid_scenario_listing_every_field() {
         "controller.rscr",
         "controller.arscr",
         "controller.open_loop",
+        "controller.guard",
         "reference",
         "end_effector",
         "disturbance",
@@ -568,6 +569,33 @@ fn bad_input_inconsistent_combinations() {
         &o,
         dir.path(),
         &["xi0.toml:2:8", "controller.arscr.xi0[0] = 40"],
+    );
+}
+
+#[test]
+fn bad_input_guard_threshold() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o").display().to_string();
+    let p = scenario(
+        dir.path(),
+        "guard.toml",
+        "[controller]\nkind = \"pd\"\n[controller.guard]\nmax_speed_mps = 5.0\nmax_skew_m = -1\n",
+    );
+    let o = run(&["run", &p, "--out", &out]);
+    assert_bad_input(
+        &o,
+        dir.path(),
+        &[
+            "guard.toml:5:14",
+            "controller.guard.max_skew_m = -1",
+            "must be > 0",
+        ],
+    );
+    let o = run(&["check", &p]);
+    assert_bad_input(
+        &o,
+        dir.path(),
+        &["guard.toml:5:14", "controller.guard.max_skew_m"],
     );
 }
 

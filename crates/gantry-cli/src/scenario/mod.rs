@@ -12,7 +12,7 @@ pub mod schema;
 use std::fmt::Display;
 use std::path::{Path, PathBuf};
 
-use gantry_core::control::{ArscrParams, CccGains, PdGains};
+use gantry_core::control::{ArscrParams, CccGains, GuardParams, PdGains};
 use gantry_core::params::{ForceLimits, PlantParams};
 use gantry_core::trajectory::{PointToPoint, RampedSine, Trajectory};
 use gantry_sim::{
@@ -114,6 +114,33 @@ impl ControllerSpec {
     }
 }
 
+/// The measurement-guard thresholds as `(name with unit, value)` rows, for the report.
+pub fn guard_rows(g: &GuardParams) -> Vec<(String, String)> {
+    vec![
+        (
+            "guard: max |x_i|, |h| (m)".into(),
+            g.max_abs_position_m.to_string(),
+        ),
+        (
+            "guard: max skew |x1 − x2| (m)".into(),
+            g.max_skew_m.to_string(),
+        ),
+        (
+            "guard: max |ẋ_i|, |ḣ| (m/s)".into(),
+            g.max_speed_mps.to_string(),
+        ),
+        (
+            "guard: max acceleration (m/s²)".into(),
+            g.max_accel_mps2.to_string(),
+        ),
+        (
+            "guard: jump tolerance (m)".into(),
+            g.jump_tolerance_m.to_string(),
+        ),
+        ("guard: hold samples (–)".into(), g.hold_samples.to_string()),
+    ]
+}
+
 /// Which outputs to write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct OutputOptions {
@@ -142,6 +169,9 @@ pub struct Scenario {
     pub sim: SimConfig,
     /// The controller and its parameters.
     pub controller: ControllerSpec,
+    /// Thresholds of the controller's measurement guard (`[controller.guard]` over
+    /// `GuardParams::default()`); `None` for open loop, which has no guard.
+    pub guard: Option<GuardParams>,
     /// Short name of the reference, e.g. `"S1"`.
     pub reference_label: String,
     /// Steady-state window of the metrics, s.
@@ -150,6 +180,18 @@ pub struct Scenario {
     pub output: OutputOptions,
     /// Remarks for the user (ignored tables, overrides), printed as notes.
     pub notes: Vec<String>,
+}
+
+impl Scenario {
+    /// Every controller setting as `(name with unit, value)` rows, for the report: the gains
+    /// ([`ControllerSpec::gain_rows`]) followed by the measurement-guard thresholds.
+    pub fn controller_rows(&self) -> Vec<(String, String)> {
+        let mut rows = self.controller.gain_rows();
+        if let Some(g) = &self.guard {
+            rows.extend(guard_rows(g));
+        }
+        rows
+    }
 }
 
 /// Command-line overrides applied while resolving.
@@ -609,6 +651,43 @@ fn resolve_end_effector(
     })
 }
 
+/// Resolves `[controller.guard]` for the selected `kind`: `None` for open loop (a note says a
+/// guard table is unused, as for the gain tables of other kinds), else the defaults overridden
+/// by the table and validated.
+fn resolve_guard(
+    c: &ControllerToml,
+    kind: ControllerKind,
+    notes: &mut Vec<String>,
+) -> Result<Option<GuardParams>, FieldError> {
+    if kind == ControllerKind::OpenLoop {
+        if c.guard.is_some() {
+            notes.push(format!(
+                "[controller.guard] is not used: controller.kind = \"{}\" has no measurement \
+                 guard",
+                kind.key()
+            ));
+        }
+        return Ok(None);
+    }
+    let mut g = GuardParams::default();
+    if let Some(t) = &c.guard {
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = t.$f { g.$f = v; } )* };
+        }
+        set!(
+            max_abs_position_m,
+            max_skew_m,
+            max_speed_mps,
+            max_accel_mps2,
+            jump_tolerance_m,
+            hold_samples
+        );
+    }
+    g.validate()
+        .map_err(|e| from_param("controller.guard", e))?;
+    Ok(Some(g))
+}
+
 fn resolve_controller(
     src: &str,
     c: &ControllerToml,
@@ -970,6 +1049,7 @@ pub fn resolve(
         duration_s,
         &mut notes,
     )?;
+    let guard = resolve_guard(&f.controller, controller.kind(), &mut notes)?;
 
     let default_window = (0.5 * duration_s, duration_s);
     let steady_window_s = match f.output.steady_window_s {
@@ -1036,6 +1116,7 @@ pub fn resolve(
             source: String::new(),
             sim,
             controller,
+            guard,
             reference_label,
             steady_window_s,
             output,
@@ -1114,6 +1195,42 @@ mod tests {
         .unwrap();
         assert_eq!(ok.steady_window_s, (1.0, 2.0));
         assert_eq!(ok.notes.len(), 1);
+    }
+
+    #[test]
+    fn guard_table_overrides_the_defaults_and_is_validated_with_its_path() {
+        let s = load_text("[controller.guard]\nmax_skew_m = 0.002\nhold_samples = 5\n").unwrap();
+        let g = s.guard.expect("arscr has a guard");
+        assert_eq!(g.max_skew_m, 0.002);
+        assert_eq!(g.hold_samples, 5);
+        assert_eq!(g.max_speed_mps, GuardParams::default().max_speed_mps);
+        assert!(s.notes.is_empty(), "{:?}", s.notes);
+        let rows = s.controller_rows();
+        assert!(rows
+            .iter()
+            .any(|(k, v)| k.contains("max skew") && v == "0.002"));
+        assert!(rows
+            .iter()
+            .any(|(k, v)| k.contains("hold samples") && v == "5"));
+
+        let e = load_text("controller.kind = \"pd\"\n[controller.guard]\nmax_skew_m = -1\n")
+            .unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("controller.guard.max_skew_m"));
+        assert!(
+            e.message.contains("controller.guard.max_skew_m = -1"),
+            "{e}"
+        );
+        assert_eq!(e.line_col(), Some((3, 14)));
+        let e = load_text("[controller.guard]\njump_tolerance_m = nan\n").unwrap_err();
+        assert_eq!(
+            e.field.as_deref(),
+            Some("controller.guard.jump_tolerance_m")
+        );
+        assert!(e.message.contains("finite"), "{e}");
+        let e = load_text("[controller.guard]\nhold_samples = -1\n").unwrap_err();
+        assert_eq!(e.line_col(), Some((2, 16)));
+        let e = load_text("[controller.guard]\nmax_skew = 1\n").unwrap_err();
+        assert_eq!(e.help.as_deref(), Some("did you mean `max_skew_m`?"));
     }
 
     #[test]

@@ -228,6 +228,29 @@ pub struct ControllerToml {
     pub arscr: Option<ArscrToml>,
     /// `[controller.open_loop]`.
     pub open_loop: Option<OpenLoopToml>,
+    /// `[controller.guard]`: measurement plausibility guard of the selected controller
+    /// (not used by `open_loop`).
+    pub guard: Option<GuardToml>,
+}
+
+/// `[controller.guard]`: thresholds of the measurement plausibility guard
+/// (`gantry_core::control::GuardParams`); every field overrides its default.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuardToml {
+    /// Largest plausible `|x_i|` and `|h|`, m. Default 10. Range: > 0.
+    pub max_abs_position_m: Option<f64>,
+    /// Largest plausible skew `|x1 − x2|`, m. Default 0.01. Range: > 0.
+    pub max_skew_m: Option<f64>,
+    /// Largest plausible `|ẋ_i|` and `|ḣ|`, m/s. Default 10. Range: > 0.
+    pub max_speed_mps: Option<f64>,
+    /// Largest plausible motor acceleration for the jump test, m/s². Default 500. Range: > 0.
+    pub max_accel_mps2: Option<f64>,
+    /// Extra allowance of the jump test, m. Default 1e-5. Range: > 0.
+    pub jump_tolerance_m: Option<f64>,
+    /// Consecutive rejected samples during which the last good command is held before the
+    /// command drops to zero. Default 2. Range: 0..=4294967295.
+    pub hold_samples: Option<u32>,
 }
 
 /// PD (and master-slave) gains.
