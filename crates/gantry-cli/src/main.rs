@@ -3,6 +3,9 @@
 //! Exit codes: 0 success, 1 a run failed (diverged; the log up to the divergence is written)
 //! or the outputs could not be written, 2 bad input (scenario or option; nothing is written).
 
+// The doc comments below are clap's `--help` text, written for a terminal (`out/<name>`), not HTML.
+#![allow(rustdoc::invalid_html_tags)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 
