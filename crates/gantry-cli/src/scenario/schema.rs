@@ -465,6 +465,8 @@ pub enum EndEffectorKind {
 }
 
 /// `[end_effector]`.
+// Repeats `TrajectoryToml`'s fields: serde's `flatten` cannot be combined with
+// `deny_unknown_fields`, and a misspelled key must stay an error.
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EndEffectorToml {
