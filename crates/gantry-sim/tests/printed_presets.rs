@@ -1,5 +1,5 @@
 //! The reasons given for reading the paper's printed numbers the way `gantry` does, checked on
-//! the simulated bench: taken literally in SI, the PD gains give errors of centimetres, and the
+//! the simulated bench: taken literally in SI, the PD gains give errors of (tens of) centimetres, and the
 //! printed adaptation rates leave ARSCR's estimate practically where it started.
 
 use gantry_core::control::{Arscr, ArscrParams, Pd, PdGains};

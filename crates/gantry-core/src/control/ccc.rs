@@ -60,7 +60,7 @@ impl CccGains {
         }
     }
 
-    /// The printed numbers taken literally in SI (N/m, N·s/m): errors of centimetres.
+    /// The printed numbers taken literally in SI (N/m, N·s/m): errors of tens of centimetres.
     pub const fn paper_as_printed() -> Self {
         Self {
             kp_n_per_m: [600.0, 500.0],

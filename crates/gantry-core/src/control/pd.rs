@@ -35,7 +35,7 @@ impl PdGains {
         }
     }
 
-    /// The paper's printed numbers taken literally as N/m and N·s/m (errors of centimetres).
+    /// The paper's printed numbers taken literally as N/m and N·s/m (errors of tens of centimetres: the stage barely follows S1).
     pub const fn paper_as_printed_si() -> Self {
         Self {
             kp_n_per_m: [600.0, 500.0],
