@@ -324,9 +324,9 @@ impl Arscr {
     }
 }
 
-/// `λ = 2σmin(sym Λ2)/σmax(M)` of Theorem 1 for a mass matrix `M` and gains `K1`, `K2`
-/// (1/s). Negative when `Λ2` is not positive definite.
-pub fn theorem1_lambda(m: &Matrix2<f64>, k1: [f64; 2], k2: [f64; 2]) -> f64 {
+/// The symmetric part of Theorem 1's `Λ2 = [[M·K1, −M/2], [−M/2, K2]]` (only it enters
+/// `zᵀΛ2z`), for a mass matrix `M` and gains `K1` (1/s), `K2`.
+pub fn lambda2_symmetric(m: &Matrix2<f64>, k1: [f64; 2], k2: [f64; 2]) -> Matrix4<f64> {
     // sym(M·K1)_ij = M_ij·(k1_i + k1_j)/2; off-diagonal block −M/2; K2 block diagonal.
     let a01 = m[(0, 1)] * 0.5 * (k1[0] + k1[1]);
     #[rustfmt::skip]
@@ -336,7 +336,13 @@ pub fn theorem1_lambda(m: &Matrix2<f64>, k1: [f64; 2], k2: [f64; 2]) -> f64 {
         -0.5 * m[(0, 0)],  -0.5 * m[(1, 0)],  k2[0],            0.0,
         -0.5 * m[(0, 1)],  -0.5 * m[(1, 1)],  0.0,              k2[1],
     );
-    let smin = min_eig_sym4(&s);
+    s
+}
+
+/// `λ = 2σmin(sym Λ2)/σmax(M)` of Theorem 1 for a mass matrix `M` and gains `K1`, `K2`
+/// (1/s). Negative when `Λ2` is not positive definite.
+pub fn theorem1_lambda(m: &Matrix2<f64>, k1: [f64; 2], k2: [f64; 2]) -> f64 {
+    let smin = min_eig_sym4(&lambda2_symmetric(m, k1, k2));
     let mmax = max_eig_sym2(m);
     if mmax > 0.0 {
         2.0 * smin / mmax
@@ -533,15 +539,7 @@ mod tests {
         let (k1, k2) = ([200.0, 180.0], [300.0, 200.0]);
         let lam = theorem1_lambda(&m, k1, k2);
         // Reference: nalgebra's eigen-solver on the same symmetrised Λ2.
-        let a01 = m[(0, 1)] * 0.5 * (k1[0] + k1[1]);
-        #[rustfmt::skip]
-        let s = Matrix4::new(
-            m[(0, 0)] * k1[0], a01, -0.5 * m[(0, 0)], -0.5 * m[(0, 1)],
-            a01, m[(1, 1)] * k1[1], -0.5 * m[(1, 0)], -0.5 * m[(1, 1)],
-            -0.5 * m[(0, 0)], -0.5 * m[(1, 0)], k2[0], 0.0,
-            -0.5 * m[(0, 1)], -0.5 * m[(1, 1)], 0.0, k2[1],
-        );
-        let smin = s
+        let smin = lambda2_symmetric(&m, k1, k2)
             .symmetric_eigenvalues()
             .iter()
             .cloned()
