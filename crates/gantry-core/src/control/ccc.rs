@@ -17,6 +17,7 @@
 //! alone can never demand more than the motor delivers. The paper uses `K_I = 0`.
 
 use super::guard::{GuardParams, MeasurementGuard};
+use super::PdGains;
 use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
 use crate::error::ParamError;
 use crate::params::{finite, non_negative, positive, ForceLimits};
@@ -51,21 +52,21 @@ impl Default for CccGains {
 impl CccGains {
     /// Section 4.2 with the PD gains read in N/mm, N·s/mm; `β = 0.8`, `K_I = 0`, `Ts = 0.5 ms`.
     pub const fn paper() -> Self {
-        Self {
-            kp_n_per_m: [6.0e5, 5.0e5],
-            ki_n_per_m_s: [0.0, 0.0],
-            kd_n_s_per_m: [3.0e4, 2.0e4],
-            beta: 0.8,
-            ts_s: 0.5e-3,
-        }
+        Self::from_pd(PdGains::paper())
     }
 
     /// The printed numbers taken literally in SI (N/m, N·s/m): errors of tens of centimetres.
     pub const fn paper_as_printed() -> Self {
+        Self::from_pd(PdGains::paper_as_printed_si())
+    }
+
+    /// The paper's procedure: each motor's PD gains first, then `β = 0.8`, `K_I = 0`,
+    /// `Ts = 0.5 ms`.
+    const fn from_pd(pd: PdGains) -> Self {
         Self {
-            kp_n_per_m: [600.0, 500.0],
+            kp_n_per_m: pd.kp_n_per_m,
             ki_n_per_m_s: [0.0, 0.0],
-            kd_n_s_per_m: [30.0, 20.0],
+            kd_n_s_per_m: pd.kd_n_s_per_m,
             beta: 0.8,
             ts_s: 0.5e-3,
         }
