@@ -9,10 +9,11 @@ use rayon::prelude::*;
 
 use crate::diag::{CliError, Diagnostic};
 use crate::figures;
-use crate::outdir::StagedDir;
+use crate::outdir::{OutOptions, Owner, StagedDir};
 use crate::plot::Figure;
 use crate::report::{self, RenderedFigure, ReportInput};
 use crate::run::{run, RunResult};
+use crate::say::{note, say};
 use crate::scenario::{self, Overrides, Scenario};
 
 /// The fully commented example scenario printed by `gantry example`.
@@ -68,7 +69,22 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Overrides applied to every scenario.
     pub overrides: Overrides,
+    /// `--force`: write even where the output folder holds something gantry did not write; the
+    /// old folder is kept beside the new one, never deleted.
+    pub force: bool,
 }
+
+/// Most worker threads `--jobs` accepts.
+pub const MAX_JOBS: usize = 256;
+
+/// Memory a run holds per sample until its outputs are written (log row, figure columns and
+/// the copy made for a thinned CSV), bytes. Measured: `gantry paper` peaks at 145 MB for
+/// 8 × 40 001 samples (≈ 453 B per sample); rounded up.
+pub const MEMORY_BYTES_PER_SAMPLE: u64 = 480;
+/// Disk a CSV log row takes at most in practice, bytes (the paper's logs average 503 B).
+pub const CSV_BYTES_PER_ROW: u64 = 560;
+/// Disk the figures, tables and report of one run take at most in practice, bytes.
+pub const FIGURE_BYTES_PER_RUN: u64 = 8_000_000;
 
 fn progress(quiet: bool, len: u64) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
@@ -84,29 +100,129 @@ fn progress(quiet: bool, len: u64) -> ProgressBar {
 }
 
 fn pool(jobs: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
-    if jobs == Some(0) {
-        return Err(CliError::BadOption("--jobs must be at least 1".into()));
-    }
+    check_jobs(jobs)?;
     rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.unwrap_or(0))
         .build()
         .map_err(|e| CliError::Output(anyhow!("cannot start worker threads: {e}")))
 }
 
-/// Rejects an output path that cannot become a folder (exit code 2, before any work).
-fn check_out(out: &Path) -> Result<(), CliError> {
-    if out.file_name().is_none() {
-        return Err(CliError::BadOption(format!(
-            "--out {}: must name a folder (e.g. out/paper), not {}",
-            out.display(),
-            out.display()
-        )));
+/// `--jobs` must be in `1..=MAX_JOBS` (exit code 2 otherwise).
+pub fn check_jobs(jobs: Option<usize>) -> Result<(), CliError> {
+    match jobs {
+        Some(0) => Err(CliError::BadOption("--jobs 0: must be at least 1".into())),
+        Some(n) if n > MAX_JOBS => Err(CliError::BadOption(format!(
+            "--jobs {n}: at most {MAX_JOBS} worker threads (this machine has {} cores; more \
+             threads than cores only cost memory)",
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        ))),
+        _ => Ok(()),
     }
-    if out.exists() && !out.is_dir() {
-        return Err(CliError::BadOption(format!(
-            "--out {}: exists and is not a folder",
-            out.display()
-        )));
+}
+
+/// `--duration` must be in `(0, MAX_DURATION_S]` (exit code 2, named as the option).
+fn check_overrides(ov: &Overrides) -> Result<(), CliError> {
+    if let Some(d) = ov.duration_s {
+        let max = scenario::MAX_DURATION_S;
+        if !(d.is_finite() && d > 0.0 && d <= max) {
+            return Err(CliError::BadOption(format!(
+                "--duration {d}: must be in (0, {max}] s"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Bytes as people read them (`1.2 GB`).
+fn human_bytes(b: u64) -> String {
+    let b = b as f64;
+    if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.0} kB", b / 1e3)
+    }
+}
+
+/// Environment variable that caps the memory gantry plans for, MB (for containers whose
+/// `/proc/meminfo` shows the host's memory, and for tests).
+pub const MEMORY_BUDGET_ENV: &str = "GANTRY_MEMORY_BUDGET_MB";
+
+/// Memory gantry may plan for, bytes: the kernel's `MemAvailable` (Linux), capped by
+/// [`MEMORY_BUDGET_ENV`] when set; `None` when neither is known.
+fn available_memory() -> Option<u64> {
+    let budget = std::env::var(MEMORY_BUDGET_ENV)
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .map(|mb| mb.saturating_mul(1_000_000));
+    let kernel = kernel_available_memory();
+    match (budget, kernel) {
+        (Some(b), Some(k)) => Some(b.min(k)),
+        (b, k) => b.or(k),
+    }
+}
+
+fn kernel_available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Refuses up front (exit code 2) a set of runs whose memory or disk needs, estimated from the
+/// sample counts, exceed what this machine has free.
+pub fn check_resources(scenarios: &[&Scenario], out: &Path) -> Result<(), CliError> {
+    let samples: Vec<u64> = scenarios.iter().map(|s| s.sim.n_intervals() + 1).collect();
+    let total: u64 = samples.iter().sum();
+    let mem = total.saturating_mul(MEMORY_BYTES_PER_SAMPLE);
+    if let Some(avail) = available_memory() {
+        if mem > avail / 10 * 9 {
+            return Err(CliError::BadOption(format!(
+                "the run(s) would need about {} of memory ({} run(s), {} samples in all, \
+                 ~{MEMORY_BYTES_PER_SAMPLE} B per sample), and this machine has {} available. \
+                 Shorten the runs (--duration, duration_s) or run fewer at once",
+                human_bytes(mem),
+                scenarios.len(),
+                total,
+                human_bytes(avail)
+            )));
+        }
+    }
+    let disk: u64 = scenarios
+        .iter()
+        .zip(&samples)
+        .map(|(s, &n)| {
+            let rows = if s.output.csv {
+                n / u64::from(s.output.csv_every.max(1)) + 1
+            } else {
+                0
+            };
+            rows.saturating_mul(CSV_BYTES_PER_ROW) + FIGURE_BYTES_PER_RUN
+        })
+        .sum();
+    let mut probe = out.to_path_buf();
+    while !probe.exists() {
+        match probe.parent() {
+            Some(p) if !p.as_os_str().is_empty() => probe = p.to_path_buf(),
+            _ => {
+                probe = PathBuf::from(".");
+                break;
+            }
+        }
+    }
+    if let Ok(free) = fs4::available_space(&probe) {
+        if disk > free {
+            return Err(CliError::BadOption(format!(
+                "the outputs would need about {} of disk ({} run(s); CSV logs ~{CSV_BYTES_PER_ROW} \
+                 B per row), and {} has {} free. Thin the logs (output.csv_every), turn them off \
+                 (output.csv = false), shorten the runs, or choose another --out",
+                human_bytes(disk),
+                scenarios.len(),
+                probe.display(),
+                human_bytes(free)
+            )));
+        }
     }
     Ok(())
 }
@@ -114,9 +230,39 @@ fn check_out(out: &Path) -> Result<(), CliError> {
 fn print_notes(sc: &Scenario, quiet: bool) {
     if !quiet {
         for n in &sc.notes {
-            eprintln!("note: {}: {n}", sc.file);
+            note(&format!("{}: {n}", sc.file));
         }
     }
+}
+
+fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
+}
+
+/// Prepares the output folder before any work; prints what was cleaned up.
+fn prepare_out(
+    out: &Path,
+    source: String,
+    default_location: bool,
+    opt: &RunOptions,
+) -> Result<StagedDir, CliError> {
+    let dir = StagedDir::prepare(
+        out,
+        Owner {
+            command: command_line(),
+            source,
+        },
+        OutOptions {
+            force: opt.force,
+            default_location,
+        },
+    )?;
+    if !opt.quiet {
+        for n in dir.notes() {
+            note(n);
+        }
+    }
+    Ok(dir)
 }
 
 /// Renders figures in parallel: SVG into memory and file, PNG to file.
@@ -130,8 +276,7 @@ fn render_all(
             pb.set_message(format!("figure {}", f.name));
             let svg = f.to_svg()?;
             dir.write(format!("figures/{}.svg", f.name), &svg)?;
-            let png = dir.path().join(format!("figures/{}.png", f.name));
-            f.write_png(&png)?;
+            dir.with_file(format!("figures/{}.png", f.name), |png| f.write_png(png))?;
             pb.inc(1);
             Ok(RenderedFigure {
                 title: f.title.clone(),
@@ -143,20 +288,17 @@ fn render_all(
 }
 
 fn write_log(dir: &StagedDir, rel: &str, r: &RunResult) -> anyhow::Result<()> {
-    let p = dir.path().join(rel);
-    if let Some(parent) = p.parent() {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("cannot create {}", parent.display()))?;
-    }
-    let every = r.scenario.output.csv_every.max(1) as usize;
-    let result = if every == 1 {
-        r.log.write_csv_path(&p)
-    } else {
-        let mut log = r.log.clone();
-        log.samples = r.log.samples.iter().step_by(every).copied().collect();
-        log.write_csv_path(&p)
-    };
-    result.with_context(|| format!("cannot write {}", p.display()))
+    dir.with_file(rel, |p| {
+        let every = r.scenario.output.csv_every.max(1) as usize;
+        let result = if every == 1 {
+            r.log.write_csv_path(p)
+        } else {
+            let mut log = r.log.clone();
+            log.samples = r.log.samples.iter().step_by(every).copied().collect();
+            log.write_csv_path(p)
+        };
+        result.with_context(|| format!("cannot write {}", p.display()))
+    })
 }
 
 fn run_failed(results: &[&RunResult]) -> Option<CliError> {
@@ -173,11 +315,14 @@ fn run_failed(results: &[&RunResult]) -> Option<CliError> {
 
 /// `gantry paper`: the paper's eight runs, table, verdict, figures and report.
 pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
+    check_jobs(opt.jobs)?;
+    check_overrides(&opt.overrides)?;
+    let default_location = opt.out.is_none();
     let out = opt
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(DEFAULT_PAPER_OUT));
-    check_out(&out)?;
+    crate::outdir::check_out_path(&out)?;
     let scenarios: Vec<Scenario> = PAPER_SCENARIOS
         .iter()
         .map(|(file, src)| {
@@ -186,6 +331,13 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
             scenario::load_str(&label, stem, src, Path::new("."), opt.overrides)
         })
         .collect::<Result<_, Box<Diagnostic>>>()?;
+    check_resources(&scenarios.iter().collect::<Vec<_>>(), &out)?;
+    let dir = prepare_out(
+        &out,
+        "the built-in paper experiment (gantry paper)".into(),
+        default_location,
+        opt,
+    )?;
     let pool = pool(opt.jobs)?;
     let n_figs = 16u64;
     let pb = progress(opt.quiet, scenarios.len() as u64 + n_figs);
@@ -271,7 +423,6 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
     }
     pb.set_length(scenarios.len() as u64 + figs.len() as u64);
 
-    let dir = StagedDir::create(&out)?;
     let rendered = pool.install(|| -> anyhow::Result<Vec<RenderedFigure>> {
         let logs = || -> anyhow::Result<()> {
             results
@@ -298,7 +449,7 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
         "table.txt",
         format!("{table}{}\n{verdict}", report::TABLE_NOTE),
     )?;
-    let cmd = std::env::args().collect::<Vec<_>>().join(" ");
+    let cmd = command_line();
     let notes = vec![
         "The eight runs of Section 4.2: PD, CCC, RSCR and ARSCR on S1 and S2 for 20 s each, on the \
          simulated bench (1 µm encoders, Ts = 0.5 ms, ±4000 N). The plant is the documented \
@@ -317,12 +468,12 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
     dir.write("report.html", html)?;
     let final_dir = dir.commit()?;
     pb.finish_and_clear();
-    println!("{table}{}", report::TABLE_NOTE);
-    println!("{verdict}");
-    println!(
+    say(&format!("{table}{}", report::TABLE_NOTE))?;
+    say(&verdict)?;
+    say(&format!(
         "Outputs in {}: report.html, table.md, table.csv, logs/*.csv, figures/*.svg and *.png",
         final_dir.display()
-    );
+    ))?;
     match run_failed(&refs) {
         Some(e) => Err(e),
         None => Ok(()),
@@ -331,13 +482,30 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
 
 /// `gantry run`: one scenario file.
 pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
+    check_jobs(opt.jobs)?;
+    check_overrides(&opt.overrides)?;
+    if let Some(out) = &opt.out {
+        crate::outdir::check_out_path(out)?;
+    }
     let sc = scenario::load(path, opt.overrides)?;
     print_notes(&sc, opt.quiet);
+    let default_location = opt.out.is_none();
     let out = opt
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
-    check_out(&out)?;
+    crate::run::preflight(&sc).map_err(|e| {
+        CliError::from(Diagnostic::file_level(
+            &sc.file,
+            format!("rejected by the simulator: {e}"),
+        ))
+    })?;
+    check_resources(&[&sc], &out)?;
+    let source = std::fs::canonicalize(path)
+        .unwrap_or_else(|_| path.to_path_buf())
+        .display()
+        .to_string();
+    let dir = prepare_out(&out, source, default_location, opt)?;
     let pool = pool(opt.jobs)?;
     let figs_n = 4u64;
     let pb = progress(opt.quiet, 1 + figs_n);
@@ -356,7 +524,6 @@ pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
     };
     pb.set_length(1 + figs.len() as u64);
     let refs = [&r];
-    let dir = StagedDir::create(&out)?;
     let rendered = pool.install(|| render_all(&figs, &dir, &pb))?;
     if sc.output.csv {
         write_log(&dir, "log.csv", &r)?;
@@ -366,7 +533,7 @@ pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
     dir.write("table.md", report::markdown_table(&refs))?;
     dir.write("table.csv", report::csv_table(&refs)?)?;
     if sc.output.report {
-        let cmd = std::env::args().collect::<Vec<_>>().join(" ");
+        let cmd = command_line();
         let html = report::html(&ReportInput {
             title: &format!("gantry — {}", sc.name),
             command: &cmd,
@@ -379,8 +546,8 @@ pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
     }
     let final_dir = dir.commit()?;
     pb.finish_and_clear();
-    println!("{table}{}", report::TABLE_NOTE);
-    println!("Outputs in {}", final_dir.display());
+    say(&format!("{table}{}", report::TABLE_NOTE))?;
+    say(&format!("Outputs in {}", final_dir.display()))?;
     match run_failed(&refs) {
         Some(e) => Err(e),
         None => Ok(()),
@@ -392,7 +559,13 @@ pub fn check(paths: &[PathBuf], quiet: bool) -> Result<(), CliError> {
     for p in paths {
         let sc = scenario::load(p, Overrides::default())?;
         print_notes(&sc, quiet);
-        println!(
+        crate::run::preflight(&sc).map_err(|e| {
+            CliError::from(Diagnostic::file_level(
+                &sc.file,
+                format!("rejected by the simulator: {e}"),
+            ))
+        })?;
+        say(&format!(
             "ok: {}: {} on {}, {} s at Ts = {} s ({} samples), steady window [{}, {}] s",
             sc.file,
             sc.controller.kind().label(),
@@ -402,12 +575,12 @@ pub fn check(paths: &[PathBuf], quiet: bool) -> Result<(), CliError> {
             sc.sim.n_intervals() + 1,
             sc.steady_window_s.0,
             sc.steady_window_s.1
-        );
+        ))?;
     }
     Ok(())
 }
 
 /// `gantry example`: prints the commented example scenario.
-pub fn example() {
-    print!("{EXAMPLE}");
+pub fn example() -> Result<(), CliError> {
+    say(EXAMPLE.trim_end_matches('\n'))
 }

@@ -71,15 +71,15 @@ impl fmt::Display for Diagnostic {
                 .get(span.clone())
                 .map_or(1, |s| s.lines().next().unwrap_or("").chars().count())
                 .clamp(1, text.chars().count().saturating_sub(col - 1).max(1));
+            let (shown, pad, width) = snippet_window(text, col - 1, width);
             let gutter = line.to_string().len();
             write!(
                 f,
-                "\n{:gutter$} |\n{line} | {text}\n{:gutter$} | {:pad$}{}",
-                "",
-                "",
-                "",
-                "^".repeat(width),
-                pad = col - 1
+                "\n{} |\n{line} | {shown}\n{} | {}{}",
+                " ".repeat(gutter),
+                " ".repeat(gutter),
+                " ".repeat(pad),
+                "^".repeat(width)
             )?;
         }
         if let Some(help) = &self.help {
@@ -87,6 +87,33 @@ impl fmt::Display for Diagnostic {
         }
         Ok(())
     }
+}
+
+/// Characters of the offending line shown around the error, at most.
+pub const SNIPPET_CHARS: usize = 100;
+
+/// The part of `text` to show for an error at character `col` (0-based) spanning `width`
+/// characters: the whole line when short, else a window of [`SNIPPET_CHARS`] around the column
+/// with `…` where it is cut. Returns the text, the caret's offset and the caret's width (both
+/// in characters of the returned text).
+fn snippet_window(text: &str, col: usize, width: usize) -> (String, usize, usize) {
+    let n = text.chars().count();
+    if n <= SNIPPET_CHARS {
+        return (text.to_string(), col.min(n), width);
+    }
+    let width = width.min(SNIPPET_CHARS / 2);
+    let start = col.saturating_sub(SNIPPET_CHARS / 4).min(n);
+    let end = (start + SNIPPET_CHARS).min(n);
+    let mut shown: String = text.chars().skip(start).take(end - start).collect();
+    let mut pad = col - start;
+    if start > 0 {
+        shown.insert(0, '…');
+        pad += 1;
+    }
+    if end < n {
+        shown.push('…');
+    }
+    (shown, pad, width)
 }
 
 /// Everything that can make the `gantry` command fail, each with its exit code.
@@ -104,6 +131,10 @@ pub enum CliError {
     /// Writing the outputs failed (exit code 1).
     #[error(transparent)]
     Output(#[from] anyhow::Error),
+    /// Standard output was closed by its reader (`gantry paper | head`): the command stops
+    /// quietly with exit code 0, as ripgrep does.
+    #[error("standard output closed")]
+    BrokenPipe,
 }
 
 impl CliError {
@@ -112,6 +143,7 @@ impl CliError {
         match self {
             Self::BadInput(_) | Self::BadOption(_) => EXIT_BAD_INPUT,
             Self::RunFailed(_) | Self::Output(_) => EXIT_RUN_FAILED,
+            Self::BrokenPipe => EXIT_OK,
         }
     }
 }
@@ -152,5 +184,27 @@ mod tests {
         );
         assert!(s.contains("3 | m1_kg = -3"), "{s}");
         assert!(s.contains("^^"), "{s}");
+    }
+
+    #[test]
+    fn an_error_far_into_a_long_line_shows_a_window_and_does_not_panic() {
+        let source = format!("name = \"{}\" x = 1\n", "a".repeat(70_000));
+        let start = source.find(" x").unwrap() + 1;
+        let d = Diagnostic {
+            file: "a.toml".into(),
+            span: Some(start..start + 1),
+            field: None,
+            message: "unexpected key".into(),
+            help: None,
+            source,
+        };
+        let s = d.to_string();
+        assert!(s.len() < 1000, "{} bytes", s.len());
+        assert!(s.contains("…"), "{s}");
+        let lines: Vec<&str> = s.lines().collect();
+        let text = lines[2].split_once(" | ").unwrap().1;
+        let caret = lines[3].split_once(" | ").unwrap().1;
+        let at = caret.chars().position(|c| c == '^').unwrap();
+        assert_eq!(text.chars().nth(at), Some('x'), "{s}");
     }
 }

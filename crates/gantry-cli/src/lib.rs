@@ -15,6 +15,7 @@ pub mod outdir;
 pub mod plot;
 pub mod report;
 pub mod run;
+pub mod say;
 pub mod scenario;
 pub mod suggest;
 pub mod trace;

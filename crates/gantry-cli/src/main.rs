@@ -10,8 +10,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use gantry_cli::app::{self, RunOptions, DEFAULT_PAPER_OUT};
+use gantry_cli::app::{self, RunOptions};
 use gantry_cli::diag::{CliError, EXIT_OK};
+use gantry_cli::say::complain;
 use gantry_cli::scenario::Overrides;
 
 /// Model, simulate and control H-type (dual-drive) gantry stages.
@@ -39,11 +40,16 @@ enum Command {
     /// window [10, 20] s, peak force, settling time) and a verdict on the paper's claims
     /// computed from it. Writes into the output folder: report.html (self-contained),
     /// table.md, table.csv, table.txt, logs/<run>.csv, figures/*.svg and *.png, scenarios/.
-    /// The folder appears complete or not at all; an existing one is replaced.
+    /// The folder appears complete or not at all. An existing folder is replaced only when it
+    /// is a previous gantry output holding nothing else (see --force).
     Paper {
-        /// Output folder.
-        #[arg(long, value_name = "DIR", default_value = DEFAULT_PAPER_OUT)]
-        out: PathBuf,
+        /// Output folder [default: out/paper].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Write even where the output folder holds files gantry did not write: the old folder
+        /// is kept beside the new one as DIR.replaced-UNIXTIME, never deleted.
+        #[arg(long)]
+        force: bool,
         /// Worker threads for runs and figures [default: all cores].
         #[arg(long, short = 'j', value_name = "N")]
         jobs: Option<usize>,
@@ -63,9 +69,14 @@ enum Command {
     Run {
         /// The scenario file (TOML; see `gantry example`).
         scenario: PathBuf,
-        /// Output folder [default: out/<scenario name>].
+        /// Output folder [default: out/<scenario name>]. An existing folder is replaced only
+        /// when it is a previous gantry output holding nothing else (see --force).
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// Write even where the output folder holds files gantry did not write: the old folder
+        /// is kept beside the new one as DIR.replaced-UNIXTIME, never deleted.
+        #[arg(long)]
+        force: bool,
         /// No progress bar and no notes.
         #[arg(long, short = 'q')]
         quiet: bool,
@@ -95,15 +106,18 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    gantry_cli::outdir::install_signal_cleanup();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Paper {
             out,
+            force,
             jobs,
             quiet,
             duration,
         } => app::paper(&RunOptions {
-            out: Some(out),
+            out,
+            force,
             jobs,
             quiet,
             overrides: Overrides {
@@ -113,6 +127,7 @@ fn main() -> ExitCode {
         Command::Run {
             scenario,
             out,
+            force,
             quiet,
             duration,
             jobs,
@@ -120,6 +135,7 @@ fn main() -> ExitCode {
             &scenario,
             &RunOptions {
                 out,
+                force,
                 jobs,
                 quiet,
                 overrides: Overrides {
@@ -128,10 +144,7 @@ fn main() -> ExitCode {
             },
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),
-        Command::Example => {
-            app::example();
-            Ok(())
-        }
+        Command::Example => app::example(),
     };
     match result {
         Ok(()) => ExitCode::from(EXIT_OK),
@@ -144,7 +157,8 @@ fn main() -> ExitCode {
 
 fn report_error(e: &CliError) {
     match e {
-        CliError::Output(err) => eprintln!("error: {err:#}"),
-        other => eprintln!("error: {other}"),
+        CliError::BrokenPipe => {}
+        CliError::Output(err) => complain(&format!("error: {err:#}")),
+        other => complain(&format!("error: {other}")),
     }
 }

@@ -98,12 +98,10 @@ pub fn row(r: &RunResult) -> Vec<String> {
 }
 
 fn status(r: &RunResult) -> String {
-    match &r.divergence {
-        Some(_) => format!(
-            "diverged at {:.3} s",
-            r.trace.t_s.last().copied().unwrap_or(0.0)
-        ),
-        None => "ok".into(),
+    match (&r.divergence, r.diverged_at_s) {
+        (Some(_), Some(t)) => format!("diverged at {t:.4} s"),
+        (Some(_), None) => "diverged".into(),
+        _ => "ok".into(),
     }
 }
 
@@ -516,6 +514,7 @@ mod tests {
             log,
             epsilon_eff_w: Vec::new(),
             divergence: None,
+            diverged_at_s: None,
             wall_s: 0.0,
         }
     }

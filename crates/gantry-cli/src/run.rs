@@ -24,6 +24,8 @@ pub struct RunResult {
     pub metrics: RunMetrics,
     /// What diverged and when, if the run stopped early.
     pub divergence: Option<String>,
+    /// When the divergence was detected, s (the time the message names).
+    pub diverged_at_s: Option<f64>,
     /// Wall-clock time of the simulation, s.
     pub wall_s: f64,
 }
@@ -78,6 +80,114 @@ pub fn trace_of(log: &SimLog) -> Trace {
     }
 }
 
+/// Everything [`run`] checks before it simulates: the guard, the controller's parameters and
+/// the simulator's configuration. `gantry check` calls it, so it catches what a run would.
+pub fn preflight(sc: &Scenario) -> Result<(), String> {
+    if let Some(g) = &sc.guard {
+        g.validate().map_err(|e| format!("controller.guard.{e}"))?;
+    }
+    build_controller(&sc.controller, sc)
+        .map_err(|e| format!("controller.{}.{e}", sc.controller.kind().key()))?;
+    sc.sim.validate().map_err(|e| e.to_string())?;
+    if let ControllerSpec::OpenLoop(o) = &sc.controller {
+        o.validate().map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// A number rounded for people: four significant digits, exponent only when very small or
+/// large (`0.0253`, `1.234e-7`).
+pub fn human(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if (1e-3..1e5).contains(&a) {
+        let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// What diverged, in the scenario's own terms: the signal in the unit the user wrote its limit
+/// in, and the `[sanity]` field that set the limit.
+pub fn divergence_message(sc: &Scenario, signal: &str, value: f64, t_s: f64) -> String {
+    let lb = sc.sim.plant.lb_m;
+    let sl = &sc.sim.sanity;
+    let t = format!("t = {:.4} s", t_s);
+    let (what, v, unit, field, lim) = match signal {
+        "theta" => (
+            "the skew x2 − x1",
+            value * lb * 1e3,
+            "mm",
+            "sanity.max_abs_skew_m",
+            sl.max_abs_skew_m * 1e3,
+        ),
+        "x1" | "x2" => (
+            if signal == "x1" {
+                "motor 1's position x1"
+            } else {
+                "motor 2's position x2"
+            },
+            value,
+            "m",
+            "sanity.max_abs_position_m",
+            sl.max_abs_position_m,
+        ),
+        "v1" | "v2" => (
+            if signal == "v1" {
+                "motor 1's velocity"
+            } else {
+                "motor 2's velocity"
+            },
+            value,
+            "m/s",
+            "sanity.max_abs_velocity_mps",
+            sl.max_abs_velocity_mps,
+        ),
+        "h" => (
+            "the end-effector position h",
+            value,
+            "m",
+            "sanity.max_abs_h_m",
+            sl.max_abs_h_m,
+        ),
+        other => {
+            let name = match other {
+                "x" => "the beam position x",
+                "xd" => "the beam velocity",
+                "thetad" => "the beam's rotation rate",
+                "hd" => "the end-effector velocity",
+                o => o,
+            };
+            return format!(
+                "{} diverged at {t}: {name} became {value} (not finite); the log up to there is \
+                 kept",
+                sc.name
+            );
+        }
+    };
+    if !value.is_finite() {
+        return format!(
+            "{} diverged at {t}: {what} became {value}; the log up to there is kept",
+            sc.name
+        );
+    }
+    format!(
+        "{} diverged at {t}: {what} = {} {unit} exceeds {field} = {} {unit}; the log up to there \
+         is kept",
+        sc.name,
+        human(v),
+        human(lim)
+    )
+}
+
 /// Runs a scenario. A divergence is not an error here: the result carries the partial log and
 /// [`RunResult::divergence`]. An `Err` means the configuration was rejected by the simulator
 /// or a controller (a message naming the field).
@@ -93,14 +203,11 @@ pub fn run(sc: &Scenario) -> Result<RunResult, String> {
         (None, ControllerSpec::OpenLoop(o)) => run_open_loop(&sc.sim, o),
         (None, _) => return Err("no controller".into()),
     };
-    let (log, divergence) = match outcome {
-        Ok(log) => (log, None),
+    let (log, divergence, diverged_at_s) = match outcome {
+        Ok(log) => (log, None, None),
         Err(SimError::Diverged(d)) => {
-            let msg = format!(
-                "{} diverged: {} = {} at t = {:.4} s (limit {}); the log up to there is kept",
-                sc.name, d.signal, d.value, d.t_s, d.limit
-            );
-            (d.log, Some(msg))
+            let msg = divergence_message(sc, d.signal, d.value, d.t_s);
+            (d.log, Some(msg), Some(d.t_s))
         }
         Err(SimError::Config(e)) => return Err(e.to_string()),
     };
@@ -118,6 +225,7 @@ pub fn run(sc: &Scenario) -> Result<RunResult, String> {
         epsilon_eff_w: eps,
         metrics,
         divergence,
+        diverged_at_s,
         wall_s: start.elapsed().as_secs_f64(),
     })
 }
@@ -158,6 +266,27 @@ mod tests {
             let tight = format!("{plain}[controller.guard]\nmax_skew_m = 1e-5\n");
             assert!(rejects_skewed_sample(&tight), "{kind}: max_skew_m = 1e-5");
         }
+    }
+
+    #[test]
+    fn numbers_are_rounded_for_people() {
+        assert_eq!(human(0.024999999999999998), "0.025");
+        assert_eq!(human(25.3004), "25.3");
+        assert_eq!(human(1234.6), "1235");
+        assert_eq!(human(3.0e-7), "3.000e-7");
+    }
+
+    #[test]
+    fn skew_divergence_is_named_in_the_users_field_and_unit() {
+        let sc = scenario("[sanity]\nmax_abs_skew_m = 0.025\n");
+        let lb = sc.sim.plant.lb_m;
+        let m = divergence_message(&sc, "theta", 0.0253 / lb, 0.545);
+        assert!(m.contains("t = 0.5450 s"), "{m}");
+        assert!(
+            m.contains("25.3 mm exceeds sanity.max_abs_skew_m = 25 mm"),
+            "{m}"
+        );
+        assert!(!m.contains("theta"), "{m}");
     }
 
     #[test]

@@ -609,7 +609,7 @@ fn bad_options_exit_2_and_write_nothing() {
     let o = run(&["paper", "--out", &out, "--jobs", "0"]);
     assert_bad_input(&o, dir.path(), &["--jobs"]);
     let o = run(&["run", &p, "--out", &p]);
-    assert_bad_input(&o, dir.path(), &["ok.toml: exists and is not a folder"]);
+    assert_bad_input(&o, dir.path(), &["ok.toml exists and is not a folder"]);
 }
 
 #[test]
@@ -636,7 +636,7 @@ fn divergence_exits_1_and_keeps_the_log() {
 }
 
 #[test]
-fn rerun_replaces_the_output_folder() {
+fn rerun_replaces_its_own_output_folder_but_not_a_users_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
     let p = scenario(
@@ -646,10 +646,14 @@ fn rerun_replaces_the_output_folder() {
     );
     let o = run(&["run", &p, "--out", &out.display().to_string()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    fs::write(out.join("stale.txt"), "x").unwrap();
     let o = run(&["run", &p, "--out", &out.display().to_string()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(!out.join("stale.txt").exists());
+    fs::write(out.join("mine.txt"), "x").unwrap();
+    let o = run(&["run", &p, "--out", &out.display().to_string()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("mine.txt"), "{}", stderr(&o));
+    assert_eq!(fs::read_to_string(out.join("mine.txt")).unwrap(), "x");
+    fs::remove_file(out.join("mine.txt")).unwrap();
     assert!(out.join("log.csv").exists());
     assert!(!out.join("figures").exists(), "figures = false");
     let names: Vec<_> = fs::read_dir(dir.path())

@@ -7,6 +7,7 @@
 //! of its table when the value came from a default), the field and the value, and suggest the
 //! closest key for a misspelling.
 
+pub mod plausible;
 pub mod schema;
 
 use std::fmt::Display;
@@ -212,6 +213,13 @@ pub struct FieldError {
 
 fn bad(path: impl Into<String>, value: impl Display, reason: impl Display) -> FieldError {
     let path = path.into();
+    // Numbers as people write them: `1e300`, not three hundred digits.
+    let mut value = value.to_string();
+    if value.len() > 12 {
+        if let Ok(x) = value.parse::<f64>() {
+            value = format!("{x:e}");
+        }
+    }
     FieldError {
         message: format!("{path} = {value}: {reason}"),
         path,
@@ -388,6 +396,7 @@ fn resolve_plant(p: &PlantToml) -> Result<PlantParams, FieldError> {
         friction_width_mps
     );
     plant.validate().map_err(|e| from_param("plant", e))?;
+    plausible::plant(&plant)?;
     Ok(plant)
 }
 
@@ -894,6 +903,47 @@ fn resolve_controller(
     })
 }
 
+/// Longest scenario name, bytes: it becomes a folder name (`out/<name>`), and file systems
+/// allow 255 bytes with room for gantry's suffixes.
+pub const MAX_NAME_BYTES: usize = 200;
+
+/// A scenario name must be usable as a folder name on every common file system.
+fn check_name(name: &str) -> Result<(), FieldError> {
+    let shown = format!("{name:?}");
+    let shown = if shown.len() > 60 {
+        format!("{}…\"", shown.chars().take(50).collect::<String>())
+    } else {
+        shown
+    };
+    if name == "." || name == ".." {
+        return Err(bad("name", shown, "is not a folder name"));
+    }
+    if name.contains(['/', '\\']) {
+        return Err(bad("name", shown, "must not contain a path separator"));
+    }
+    if name.chars().any(char::is_control) {
+        return Err(bad(
+            "name",
+            shown,
+            "must not contain control characters (NUL, newline, tab, …)",
+        ));
+    }
+    if name.len() > MAX_NAME_BYTES {
+        return Err(bad(
+            "name",
+            shown,
+            format!(
+                "is {} bytes long; at most {MAX_NAME_BYTES} (it becomes a folder name)",
+                name.len()
+            ),
+        ));
+    }
+    if name.trim() != name {
+        return Err(bad("name", shown, "must not start or end with white space"));
+    }
+    Ok(())
+}
+
 /// Validates a parsed scenario and builds the simulator and controller configuration.
 /// Returns the scenario and the resolved duration.
 pub fn resolve(
@@ -929,6 +979,33 @@ pub fn resolve(
     let ts_s = finite("sim.ts_s", f.sim.ts_s.unwrap_or(gantry_sim::DEFAULT_TS_S))?;
     if ts_s <= 0.0 {
         return Err(bad("sim.ts_s", ts_s, "must be > 0"));
+    }
+    plausible::within(
+        "sim.ts_s",
+        ts_s,
+        plausible::TS_RANGE_S.0,
+        plausible::TS_RANGE_S.1,
+        "s",
+    )?;
+    let samples = (duration_s / ts_s).round();
+    if samples > gantry_sim::config::MAX_SAMPLES as f64 {
+        // Blame what the user wrote: the period if given, else the duration (or --duration).
+        let (path, v) = if f.sim.ts_s.is_some() {
+            ("sim.ts_s".to_string(), ts_s)
+        } else if ov.duration_s.is_some() {
+            ("--duration".to_string(), duration_s)
+        } else {
+            ("duration_s".to_string(), duration_s)
+        };
+        return Err(bad(
+            path,
+            v,
+            format!(
+                "duration_s / sim.ts_s = {duration_s} s / {ts_s} s gives {samples:.3e} samples; \
+                 at most {} are allowed",
+                gantry_sim::config::MAX_SAMPLES
+            ),
+        ));
     }
     if ts_s > duration_s {
         return Err(bad(
@@ -1038,6 +1115,7 @@ pub fn resolve(
         initial,
         sanity,
     };
+    plausible::sim(&sim)?;
     sim.validate().map_err(from_config)?;
 
     let controller = resolve_controller(
@@ -1091,13 +1169,7 @@ pub fn resolve(
         Some(n) => n.clone(),
         None => default_name.to_string(),
     };
-    if name.contains(['/', '\\']) {
-        return Err(bad(
-            "name",
-            format!("\"{name}\""),
-            "must not contain a path separator",
-        ));
-    }
+    check_name(&name)?;
     let csv_every = f.output.csv_every.unwrap_or(1);
     if csv_every == 0 {
         return Err(bad("output.csv_every", 0, "must be >= 1"));

@@ -4,7 +4,35 @@
 //! differs from the defaults. [`super::resolve`] turns this into a validated [`super::Scenario`].
 //! The fully commented reference is `gantry example` (`src/example.toml`).
 
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::Deserialize;
+
+/// Deserializes an optional array of exactly `N` numbers: more or fewer is an error that names
+/// the expected and the actual length (serde's own `[f64; N]` silently drops extra elements).
+fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<Option<[f64; N]>, D::Error> {
+    struct Exact<const N: usize>;
+    impl<'de, const N: usize> Visitor<'de> for Exact<N> {
+        type Value = [f64; N];
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "an array of {N} numbers")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut out = [0.0; N];
+            let mut n = 0usize;
+            while let Some(v) = seq.next_element::<f64>()? {
+                if n < N {
+                    out[n] = v;
+                }
+                n += 1;
+            }
+            if n != N {
+                return Err(de::Error::invalid_length(n, &self));
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_seq(Exact::<N>).map(Some)
+}
 
 /// The whole scenario file.
 #[derive(Clone, Debug, Default, Deserialize)]
@@ -78,8 +106,10 @@ pub struct PlantToml {
     /// Mass of the end-effector, kg.
     pub mh_kg: Option<f64>,
     /// Viscous friction `(B1, B2)`, N·s/m.
+    #[serde(default, deserialize_with = "exact")]
     pub viscous_n_s_per_m: Option<[f64; 2]>,
     /// Coulomb friction `(A1, A2)`, N.
+    #[serde(default, deserialize_with = "exact")]
     pub coulomb_n: Option<[f64; 2]>,
     /// Torsional stiffness `kr`, N·m/rad.
     pub kr_nm_per_rad: Option<f64>,
@@ -136,8 +166,10 @@ pub struct SensorsToml {
 #[serde(deny_unknown_fields)]
 pub struct ActuatorsToml {
     /// Saturation of each motor's force, N.
+    #[serde(default, deserialize_with = "exact")]
     pub peak_force_n: Option<[f64; 2]>,
     /// Continuous rating of each motor, N (reported only).
+    #[serde(default, deserialize_with = "exact")]
     pub continuous_force_n: Option<[f64; 2]>,
 }
 
@@ -258,8 +290,10 @@ pub struct GuardToml {
 #[serde(deny_unknown_fields)]
 pub struct PdToml {
     /// `(kP1, kP2)`, N/m.
+    #[serde(default, deserialize_with = "exact")]
     pub kp_n_per_m: Option<[f64; 2]>,
     /// `(kD1, kD2)`, N·s/m.
+    #[serde(default, deserialize_with = "exact")]
     pub kd_n_s_per_m: Option<[f64; 2]>,
 }
 
@@ -268,10 +302,13 @@ pub struct PdToml {
 #[serde(deny_unknown_fields)]
 pub struct CccToml {
     /// `K_P`, N/m.
+    #[serde(default, deserialize_with = "exact")]
     pub kp_n_per_m: Option<[f64; 2]>,
     /// `K_I`, N/(m·s).
+    #[serde(default, deserialize_with = "exact")]
     pub ki_n_per_m_s: Option<[f64; 2]>,
     /// `K_D`, N·s/m.
+    #[serde(default, deserialize_with = "exact")]
     pub kd_n_s_per_m: Option<[f64; 2]>,
     /// Synchronous coefficient `β`.
     pub beta: Option<f64>,
@@ -282,18 +319,24 @@ pub struct CccToml {
 #[serde(deny_unknown_fields)]
 pub struct RscrToml {
     /// `K1`, 1/s.
+    #[serde(default, deserialize_with = "exact")]
     pub k1_per_s: Option<[f64; 2]>,
     /// `K2`, (N·s/m, N·m·s/rad).
+    #[serde(default, deserialize_with = "exact")]
     pub k2: Option<[f64; 2]>,
     /// Lower bounds `ξmin` (enter `h_i` through `‖ξmax − ξmin‖`).
+    #[serde(default, deserialize_with = "exact")]
     pub xi_min: Option<[f64; 9]>,
     /// Upper bounds `ξmax`.
+    #[serde(default, deserialize_with = "exact")]
     pub xi_max: Option<[f64; 9]>,
     /// The constant estimate `ξ0`.
+    #[serde(default, deserialize_with = "exact")]
     pub xi0: Option<[f64; 9]>,
     /// `ε`, W.
     pub epsilon_w: Option<f64>,
     /// `δ_d`, (N, N·m).
+    #[serde(default, deserialize_with = "exact")]
     pub delta_d: Option<[f64; 2]>,
     /// Discrete-time loop-gain cap `κ`.
     pub loop_gain_cap: Option<f64>,
@@ -308,20 +351,27 @@ pub struct RscrToml {
 #[serde(deny_unknown_fields)]
 pub struct ArscrToml {
     /// `K1`, 1/s.
+    #[serde(default, deserialize_with = "exact")]
     pub k1_per_s: Option<[f64; 2]>,
     /// `K2`, (N·s/m, N·m·s/rad).
+    #[serde(default, deserialize_with = "exact")]
     pub k2: Option<[f64; 2]>,
     /// Adaptation rates `Γ` (diagonal).
+    #[serde(default, deserialize_with = "exact")]
     pub gamma: Option<[f64; 9]>,
     /// Lower bounds `ξmin`.
+    #[serde(default, deserialize_with = "exact")]
     pub xi_min: Option<[f64; 9]>,
     /// Upper bounds `ξmax`.
+    #[serde(default, deserialize_with = "exact")]
     pub xi_max: Option<[f64; 9]>,
     /// Initial estimate `ξ0`.
+    #[serde(default, deserialize_with = "exact")]
     pub xi0: Option<[f64; 9]>,
     /// `ε`, W.
     pub epsilon_w: Option<f64>,
     /// `δ_d`, (N, N·m).
+    #[serde(default, deserialize_with = "exact")]
     pub delta_d: Option<[f64; 2]>,
     /// Discrete-time loop-gain cap `κ`.
     pub loop_gain_cap: Option<f64>,
@@ -547,6 +597,7 @@ pub struct SanityToml {
 #[serde(deny_unknown_fields)]
 pub struct OutputToml {
     /// Steady-state window `[t0, t1]` of the metrics, s. Default: the second half of the run.
+    #[serde(default, deserialize_with = "exact")]
     pub steady_window_s: Option<[f64; 2]>,
     /// Write the per-sample CSV log.
     pub csv: Option<bool>,
