@@ -68,6 +68,8 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Overrides applied to every scenario.
     pub overrides: Overrides,
+    /// Bench of `gantry paper` (ignored by the other commands).
+    pub bench: crate::bench::Bench,
 }
 
 fn progress(quiet: bool, len: u64) -> ProgressBar {
@@ -186,6 +188,10 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
             scenario::load_str(&label, stem, src, Path::new("."), opt.overrides)
         })
         .collect::<Result<_, Box<Diagnostic>>>()?;
+    let mut scenarios = scenarios;
+    for sc in &mut scenarios {
+        opt.bench.apply(sc);
+    }
     let pool = pool(opt.jobs)?;
     let n_figs = 16u64;
     let pb = progress(opt.quiet, scenarios.len() as u64 + n_figs);
@@ -305,6 +311,13 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
          'true bench' (PlantParams::paper_true_bench); the controllers' model values and ARSCR's \
          ξ0 are Table 2."
             .to_string(),
+        format!(
+            "Bench: {} (--bench realistic|ideal; realistic adds stiction and Stribeck friction, \
+             beam modes, ripple, cogging, current-loop lag, force-constant tolerance, cable drag, \
+             base vibration, a payload change at 12 s, encoder interpolation error and noise, \
+             and the one-sample computation delay; see docs/ASSUMPTIONS.md).",
+            opt.bench.label()
+        ),
     ];
     let html = report::html(&ReportInput {
         title: "gantry — the paper's experiment (PD, CCC, RSCR, ARSCR on S1 and S2)",
@@ -317,6 +330,7 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
     dir.write("report.html", html)?;
     let final_dir = dir.commit()?;
     pb.finish_and_clear();
+    println!("Bench: {} (--bench realistic|ideal)", opt.bench.label());
     println!("{table}{}", report::TABLE_NOTE);
     println!("{verdict}");
     println!(

@@ -11,6 +11,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use gantry_cli::app::{self, RunOptions, DEFAULT_PAPER_OUT};
+use gantry_cli::bench::Bench;
 use gantry_cli::diag::{CliError, EXIT_OK};
 use gantry_cli::scenario::Overrides;
 
@@ -54,6 +55,10 @@ enum Command {
         /// steady-state window becomes the second half of the run.
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         duration: Option<f64>,
+        /// The simulated bench: `realistic` (every truth-plant effect on, the one-sample delay
+        /// and encoder noise on) or `ideal` (the controllers' own model structure).
+        #[arg(long, value_enum, default_value_t = Bench::Realistic)]
+        bench: Bench,
     },
     /// Run one scenario file and write its log, table, figures and report.
     ///
@@ -102,6 +107,7 @@ fn main() -> ExitCode {
             jobs,
             quiet,
             duration,
+            bench,
         } => app::paper(&RunOptions {
             out: Some(out),
             jobs,
@@ -109,6 +115,7 @@ fn main() -> ExitCode {
             overrides: Overrides {
                 duration_s: duration,
             },
+            bench,
         }),
         Command::Run {
             scenario,
@@ -125,6 +132,7 @@ fn main() -> ExitCode {
                 overrides: Overrides {
                     duration_s: duration,
                 },
+                bench: Bench::Ideal,
             },
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),

@@ -5,7 +5,8 @@
 //! `e_x = (x1 + x2)/2 − x_d`. The settling time is the simulator's: the first sample from which
 //! `|e|` stays within 10 % above its envelope over the last quarter of the run.
 
-use gantry_sim::{ErrorStats, Metrics, SimLog};
+use gantry_core::ForceLimits;
+use gantry_sim::{ErrorStats, Metrics, MetricsOptions, SimLog};
 
 /// The numbers of one row of the comparison table.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -23,14 +24,34 @@ pub const NAN_STATS: ErrorStats = ErrorStats {
     max_abs: f64::NAN,
     rms: f64::NAN,
     settling_time_s: f64::NAN,
+    settle_s: None,
 };
 
 impl RunMetrics {
-    /// Computes the metrics of `log` with the steady-state window `[t0, t1]` s.
+    /// Computes the metrics of `log` with the steady-state window `[t0, t1]` s, forces judged
+    /// against the default limits.
     pub fn compute(log: &SimLog, steady_window_s: (f64, f64)) -> Self {
+        Self::compute_with_limits(log, steady_window_s, &ForceLimits::default())
+    }
+
+    /// Computes the metrics of `log` with the steady-state window `[t0, t1]` s, forces judged
+    /// against `limits`.
+    pub fn compute_with_limits(
+        log: &SimLog,
+        steady_window_s: (f64, f64),
+        limits: &ForceLimits,
+    ) -> Self {
+        let opt = MetricsOptions {
+            limits: *limits,
+            ..MetricsOptions::default()
+        };
+        let whole = match (log.samples.first(), log.samples.last()) {
+            (Some(a), Some(b)) => Metrics::compute_with(log, a.t, b.t, &opt).ok(),
+            _ => None,
+        };
         Self {
-            whole: Metrics::whole_run(log).ok(),
-            steady: Metrics::compute(log, steady_window_s.0, steady_window_s.1).ok(),
+            whole,
+            steady: Metrics::compute_with(log, steady_window_s.0, steady_window_s.1, &opt).ok(),
             steady_window_s,
         }
     }

@@ -14,12 +14,18 @@ pub const LITTLE_EFFECT: f64 = 1.25;
 
 /// Printed under the text table: what the columns mean.
 pub const TABLE_NOTE: &str =
-    "Errors are true plant values: e_s = x1 − x2, e_x = (x1 + x2)/2 − x_d; \
-\"ss\" = steady-state window; settle = time from which |e_s| and |e_x| stay within 10 % above \
-their envelope over the last quarter of the run (0: never above it).\n";
+    "Errors are true plant values unless marked \"meas\" (as the encoders read them): \
+e_s = x1 − x2, e_x = (x1 + x2)/2 − x_d, e1/e2 = x_i − x_d, tool = tool-point x error (beam \
+rotation and deflection included); \"ss\" = steady-state window. ‡ = below one encoder count \
+(the encoders cannot resolve it). settle = time from which |e_s| and |e_x| both stay within \
+10 µm to the end (never: they do not). Forces over the whole run: RMS/cont = RMS force over the \
+continuous rating (worse motor), at limit = share of samples at the peak force, chatter = RMS of \
+the sample-to-sample force change. status: diverged, limit cycle (chatter > 10 % of the peak \
+limit), over continuous rating (RMS/cont > 1), saturating (> 0.1 % of samples at the limit), \
+else ok.\n";
 
 /// Column headers of the table, with units.
-pub const HEADERS: [&str; 14] = [
+pub const HEADERS: [&str; 23] = [
     "run",
     "reference",
     "controller",
@@ -31,13 +37,22 @@ pub const HEADERS: [&str; 14] = [
     "ss e_s RMS (µm)",
     "ss e_x max (µm)",
     "ss e_x RMS (µm)",
+    "ss e_s RMS meas (µm)",
+    "ss e_x RMS meas (µm)",
+    "ss e1 RMS (µm)",
+    "ss e2 RMS (µm)",
+    "ss tool max (µm)",
+    "ss tool RMS (µm)",
     "peak |u| (N)",
+    "RMS/cont",
+    "at limit (%)",
+    "chatter (N)",
     "settle (s)",
     "status",
 ];
 
 /// Machine-friendly CSV header names (SI-derived units in the names).
-pub const CSV_HEADERS: [&str; 16] = [
+pub const CSV_HEADERS: [&str; 26] = [
     "run",
     "reference",
     "controller",
@@ -51,8 +66,18 @@ pub const CSV_HEADERS: [&str; 16] = [
     "ss_es_rms_um",
     "ss_ex_max_um",
     "ss_ex_rms_um",
+    "ss_es_rms_meas_um",
+    "ss_ex_rms_meas_um",
+    "ss_e1_rms_um",
+    "ss_e2_rms_um",
+    "ss_tool_max_um",
+    "ss_tool_rms_um",
     "peak_force_n",
+    "rms_over_continuous",
+    "at_limit_fraction",
+    "chatter_rms_n",
     "settle_s",
+    "encoder_count_um",
     "status",
 ];
 
@@ -76,25 +101,83 @@ fn num(v: f64, decimals: usize) -> String {
     }
 }
 
+/// An error in µm with the `‡` mark when it is below one encoder count `count_um` (µm).
+fn um_c(v: f64, count_um: f64) -> String {
+    let s = um(v);
+    if v.is_finite() && count_um > 0.0 && v.abs() < count_um * (1.0 - 1e-9) {
+        format!("{s}‡")
+    } else {
+        s
+    }
+}
+
+/// One encoder count of the run's sensors, µm (0 for ideal sensors or no quantization).
+fn count_um(r: &RunResult) -> f64 {
+    let s = &r.scenario.sim.sensors;
+    if s.ideal {
+        0.0
+    } else {
+        s.resolution_m * 1e6
+    }
+}
+
 /// One table row as display strings (errors in µm).
 pub fn row(r: &RunResult) -> Vec<String> {
     let m = &r.metrics;
+    let c = count_um(r);
+    let st = m.steady;
+    let ss = |f: &dyn Fn(&gantry_sim::Metrics) -> f64| st.map_or(f64::NAN, |m| f(&m) * 1e6);
+    let wh = m.whole;
     vec![
         r.scenario.name.clone(),
         r.scenario.reference_label.clone(),
         r.scenario.controller.kind().label().to_string(),
-        um(m.es_whole().max_abs * 1e6),
-        um(m.es_whole().rms * 1e6),
-        um(m.ex_whole().max_abs * 1e6),
-        um(m.ex_whole().rms * 1e6),
-        um(m.es_steady().max_abs * 1e6),
-        um(m.es_steady().rms * 1e6),
-        um(m.ex_steady().max_abs * 1e6),
-        um(m.ex_steady().rms * 1e6),
+        um_c(m.es_whole().max_abs * 1e6, c),
+        um_c(m.es_whole().rms * 1e6, c),
+        um_c(m.ex_whole().max_abs * 1e6, c),
+        um_c(m.ex_whole().rms * 1e6, c),
+        um_c(m.es_steady().max_abs * 1e6, c),
+        um_c(m.es_steady().rms * 1e6, c),
+        um_c(m.ex_steady().max_abs * 1e6, c),
+        um_c(m.ex_steady().rms * 1e6, c),
+        um_c(ss(&|m| m.e_s_meas.rms), c),
+        um_c(ss(&|m| m.e_x_meas.rms), c),
+        um_c(ss(&|m| m.e_motor[0].rms), c),
+        um_c(ss(&|m| m.e_motor[1].rms), c),
+        um_c(ss(&|m| m.e_tool.max_abs), c),
+        um_c(ss(&|m| m.e_tool.rms), c),
         num(m.peak_force_n(), 0),
-        num(m.settle_s(), 2),
+        num(
+            wh.map_or(f64::NAN, |m| {
+                m.u[0].rms_over_continuous.max(m.u[1].rms_over_continuous)
+            }),
+            2,
+        ),
+        num(
+            wh.map_or(f64::NAN, |m| {
+                100.0 * m.u[0].at_limit_fraction.max(m.u[1].at_limit_fraction)
+            }),
+            1,
+        ),
+        num(
+            wh.map_or(f64::NAN, |m| m.u[0].chatter_rms.max(m.u[1].chatter_rms)),
+            0,
+        ),
+        settle_text(r),
         status(r),
     ]
+}
+
+/// Settle time of `e_s` and `e_x` together in the 10 µm band: the later of the two, `never`
+/// when either leaves the band at the end of the run.
+fn settle_text(r: &RunResult) -> String {
+    match r.metrics.whole {
+        None => "–".into(),
+        Some(m) => match (m.e_s.settle_s, m.e_x.settle_s) {
+            (Some(a), Some(b)) => format!("{:.2}", a.max(b)),
+            _ => "never".into(),
+        },
+    }
 }
 
 fn status(r: &RunResult) -> String {
@@ -103,7 +186,9 @@ fn status(r: &RunResult) -> String {
             "diverged at {:.3} s",
             r.trace.t_s.last().copied().unwrap_or(0.0)
         ),
-        None => "ok".into(),
+        None => r.metrics.whole.map_or("–".to_string(), |m| {
+            m.status(false, &r.scenario.sim.limits).label().to_string()
+        }),
     }
 }
 
@@ -151,7 +236,7 @@ pub fn markdown_table(runs: &[&RunResult]) -> String {
     let heads: Vec<String> = HEADERS.iter().map(|h| cell(h)).collect();
     let _ = writeln!(s, "| {} |", heads.join(" | "));
     let align: Vec<&str> = (0..HEADERS.len())
-        .map(|i| if (3..13).contains(&i) { "---:" } else { "---" })
+        .map(|i| if (3..22).contains(&i) { "---:" } else { "---" })
         .collect();
     let _ = writeln!(s, "|{}|", align.join("|"));
     for r in runs {
@@ -168,6 +253,17 @@ pub fn csv_table(runs: &[&RunResult]) -> anyhow::Result<String> {
     for r in runs {
         let m = &r.metrics;
         let f = |v: f64| format!("{v}");
+        let st = m.steady;
+        let ss = |g: &dyn Fn(&gantry_sim::Metrics) -> f64| st.map_or(f64::NAN, |m| g(&m) * 1e6);
+        let wh = m.whole;
+        let wf = |g: &dyn Fn(&gantry_sim::Metrics) -> f64| wh.map_or(f64::NAN, |m| g(&m));
+        let settle = match wh {
+            Some(m) => match (m.e_s.settle_s, m.e_x.settle_s) {
+                (Some(a), Some(b)) => f(a.max(b)),
+                _ => "never".into(),
+            },
+            None => "".into(),
+        };
         w.write_record([
             r.scenario.name.clone(),
             r.scenario.reference_label.clone(),
@@ -182,8 +278,22 @@ pub fn csv_table(runs: &[&RunResult]) -> anyhow::Result<String> {
             f(m.es_steady().rms * 1e6),
             f(m.ex_steady().max_abs * 1e6),
             f(m.ex_steady().rms * 1e6),
+            f(ss(&|m| m.e_s_meas.rms)),
+            f(ss(&|m| m.e_x_meas.rms)),
+            f(ss(&|m| m.e_motor[0].rms)),
+            f(ss(&|m| m.e_motor[1].rms)),
+            f(ss(&|m| m.e_tool.max_abs)),
+            f(ss(&|m| m.e_tool.rms)),
             f(m.peak_force_n()),
-            f(m.settle_s()),
+            f(wf(&|m| {
+                m.u[0].rms_over_continuous.max(m.u[1].rms_over_continuous)
+            })),
+            f(wf(&|m| {
+                m.u[0].at_limit_fraction.max(m.u[1].at_limit_fraction)
+            })),
+            f(wf(&|m| m.u[0].chatter_rms.max(m.u[1].chatter_rms))),
+            settle,
+            f(count_um(r)),
             status(r),
         ])?;
     }

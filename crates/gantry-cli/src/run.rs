@@ -110,7 +110,7 @@ pub fn run(sc: &Scenario) -> Result<RunResult, String> {
         Vec::new()
     };
     let trace = trace_of(&log);
-    let metrics = RunMetrics::compute(&log, sc.steady_window_s);
+    let metrics = RunMetrics::compute_with_limits(&log, sc.steady_window_s, &sc.sim.limits);
     Ok(RunResult {
         scenario: sc.clone(),
         log,

@@ -144,6 +144,17 @@ fn example_is_a_valid_scenario_listing_every_field() {
         "initial",
         "sanity",
         "output",
+        "truth",
+        "truth.friction",
+        "truth.beam",
+        "truth.beam.bending",
+        "truth.drive",
+        "truth.drive.ripple",
+        "truth.disturbances",
+        "truth.disturbances.cable",
+        "truth.disturbances.base",
+        "truth.disturbances.payload",
+        "truth.interpolation",
     ];
     for t in tables {
         let probe = if t.is_empty() {

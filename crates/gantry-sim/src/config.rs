@@ -5,6 +5,7 @@ use gantry_core::{ForceLimits, PlantParams};
 
 use crate::error::ConfigError;
 use crate::profile::{Disturbance, ForceProfile};
+use crate::truth::TruthConfig;
 
 /// Default sample period `Ts`, s: the paper's 0.5 ms (Section 4.1).
 pub const DEFAULT_TS_S: f64 = 5e-4;
@@ -88,6 +89,9 @@ pub struct SimConfig {
     pub initial: InitialConditions,
     /// Divergence detection limits.
     pub sanity: SanityLimits,
+    /// Truth-plant effects the design model lacks. Default all off ([`TruthConfig::default`]):
+    /// the plant is then exactly [`gantry_core::model`].
+    pub truth: TruthConfig,
 }
 
 impl Default for SimConfig {
@@ -105,7 +109,27 @@ impl Default for SimConfig {
             disturbance: [Disturbance::None; 2],
             initial: InitialConditions::default(),
             sanity: SanityLimits::default(),
+            truth: TruthConfig::default(),
         }
+    }
+}
+
+/// Standard deviation of the encoders' white noise in [`SimConfig::realistic`], m (0.1 µm:
+/// the interpolator's electrical noise, a tenth of a count).
+pub const REALISTIC_NOISE_STD_M: f64 = 1e-7;
+
+impl SimConfig {
+    /// The `realistic` bench: [`SimConfig::default`] with every truth effect on at its default
+    /// ([`TruthConfig::realistic`]), the one-sample computation delay on and
+    /// [`REALISTIC_NOISE_STD_M`] of encoder noise (seed 0).
+    pub fn realistic() -> Self {
+        let mut c = Self {
+            truth: TruthConfig::realistic(),
+            computation_delay: true,
+            ..Self::default()
+        };
+        c.sensors.noise_std_m = REALISTIC_NOISE_STD_M;
+        c
     }
 }
 
@@ -357,6 +381,7 @@ impl SimConfig {
                 format!("exceeds sanity.max_abs_skew_m = {}", sl.max_abs_skew_m),
             ));
         }
+        self.truth.validate("truth", self.plant.mh_kg)?;
         Ok(())
     }
 }

@@ -1,5 +1,9 @@
 //! The sampled-data loop: sensors and controller at `t_k = k·Ts`, command held (ZOH) and
 //! optionally delayed one sample, plant integrated by RK4 sub-steps between samples.
+//!
+//! With every truth effect off ([`crate::truth::TruthConfig::is_off`]) this is the design
+//! model's plant on the code path below; otherwise the run goes to the truth plant's loop
+//! (`truth::plant`), which keeps the same order of operations.
 
 use gantry_core::control::{Controller, Signals};
 use gantry_core::model::{
@@ -38,7 +42,7 @@ pub fn run_open_loop(cfg: &SimConfig, forces: &OpenLoop) -> Result<SimLog, SimEr
 }
 
 /// Held or continuous disturbance generator of one motor.
-struct DistGen {
+pub(crate) struct DistGen {
     kind: Disturbance,
     rng: Pcg64Mcg,
     a: f64,
@@ -47,7 +51,7 @@ struct DistGen {
 }
 
 impl DistGen {
-    fn new(kind: Disturbance, ts_s: f64) -> Self {
+    pub(crate) fn new(kind: Disturbance, ts_s: f64) -> Self {
         let (rng, a, b, y) = match kind {
             Disturbance::Random {
                 std_n,
@@ -66,7 +70,7 @@ impl DistGen {
     }
 
     #[inline]
-    fn at(&self, t_s: f64) -> f64 {
+    pub(crate) fn at(&self, t_s: f64) -> f64 {
         match self.kind {
             Disturbance::None => 0.0,
             Disturbance::Profile(p) => p.eval(t_s),
@@ -76,7 +80,7 @@ impl DistGen {
 
     /// Moves the held random value to the next sample.
     #[inline]
-    fn advance(&mut self) {
+    pub(crate) fn advance(&mut self) {
         if let Disturbance::Random { .. } = self.kind {
             let z: f64 = StandardNormal.sample(&mut self.rng);
             self.y = self.a * self.y + self.b * z;
@@ -85,7 +89,7 @@ impl DistGen {
 }
 
 #[inline]
-fn end_effector_at(ee: &EndEffectorMotion, t_s: f64) -> EndEffectorInput {
+pub(crate) fn end_effector_at(ee: &EndEffectorMotion, t_s: f64) -> EndEffectorInput {
     match ee {
         EndEffectorMotion::Prescribed(tr) => {
             let r = tr.eval(t_s);
@@ -115,9 +119,15 @@ fn derivative(p: &PlantParams, s: &[f64; N_STATE], inp: &PlantInputs) -> ([f64; 
     )
 }
 
-const STATE_NAMES: [&str; N_STATE] = ["x", "theta", "h", "xd", "thetad", "hd"];
+pub(crate) const STATE_NAMES: [&str; N_STATE] = ["x", "theta", "h", "xd", "thetad", "hd"];
 
-fn diverged(signal: &'static str, t_s: f64, value: f64, limit: f64, log: SimLog) -> SimError {
+pub(crate) fn diverged(
+    signal: &'static str,
+    t_s: f64,
+    value: f64,
+    limit: f64,
+    log: SimLog,
+) -> SimError {
     SimError::Diverged(Box::new(Divergence {
         signal,
         t_s,
@@ -128,7 +138,7 @@ fn diverged(signal: &'static str, t_s: f64, value: f64, limit: f64, log: SimLog)
 }
 
 /// Checks the state at a sample against non-finiteness and the sanity limits.
-fn check_state(cfg: &SimConfig, s: &[f64; N_STATE]) -> Option<(&'static str, f64, f64)> {
+pub(crate) fn check_state(cfg: &SimConfig, s: &[f64; N_STATE]) -> Option<(&'static str, f64, f64)> {
     for (v, name) in s.iter().zip(STATE_NAMES) {
         if !v.is_finite() {
             return Some((name, *v, f64::INFINITY));
@@ -160,6 +170,9 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
     cfg.validate()?;
     if let Drive::Open(o) = &drive {
         o.validate()?;
+    }
+    if !cfg.truth.is_off() {
+        return crate::truth::plant::simulate_truth(cfg, drive);
     }
     let p = cfg.plant;
     let lb = p.lb_m;
@@ -272,6 +285,9 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
             lambda: sig.lambda_per_s,
             epsilon_eff: sig.epsilon_eff_w,
             xi_hat: sig.xi_hat,
+            tool_defl: 0.0,
+            eta_bend: 0.0,
+            eta_tors: 0.0,
         });
         if k == n {
             break;

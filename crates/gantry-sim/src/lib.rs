@@ -27,13 +27,16 @@ pub mod log;
 pub mod metrics;
 pub mod profile;
 pub mod sensors;
+pub mod truth;
 
 pub use config::{
     EndEffectorMotion, InitialConditions, SanityLimits, SensorConfig, SimConfig, VelocityFilter,
     DEFAULT_H_M, DEFAULT_RESOLUTION_M, DEFAULT_SUBSTEPS, DEFAULT_TS_S, DEFAULT_VELOCITY_CUTOFF_HZ,
+    REALISTIC_NOISE_STD_M,
 };
 pub use engine::{run_closed_loop, run_open_loop, simulate, Drive};
 pub use error::{ConfigError, Divergence, MetricsError, SimError, TableError};
 pub use log::{Sample, SimLog, CSV_HEADER};
-pub use metrics::{ErrorStats, ForceStats, Metrics, MetricsOptions};
+pub use metrics::{ErrorStats, ForceStats, Metrics, MetricsOptions, RunStatus};
 pub use profile::{Disturbance, ForceProfile, ForceTable, OpenLoop};
+pub use truth::TruthConfig;

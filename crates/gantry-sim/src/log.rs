@@ -66,10 +66,16 @@ pub struct Sample {
     pub epsilon_eff: f64,
     /// Controller's parameter estimate `ξ̂` (units of `XI_UNITS`); NaN if it has none.
     pub xi_hat: [f64; 9],
+    /// Tool point's x deflection from the beam modes, `Σφ_j(h)·η_j`, m (0 on a rigid beam).
+    pub tool_defl: f64,
+    /// Bending mode coordinate `η_b` (mid-span x deflection), m; 0 when the mode is off.
+    pub eta_bend: f64,
+    /// Torsion mode coordinate `η_t` (tool-point x deflection at mid-span), m; 0 when off.
+    pub eta_tors: f64,
 }
 
 /// Number of CSV columns.
-pub const N_COLUMNS: usize = 35;
+pub const N_COLUMNS: usize = 39;
 
 /// CSV header names, in column order (`xi_hat_<name>` for the nine `ξ̂` entries).
 pub const CSV_HEADER: [&str; N_COLUMNS] = [
@@ -108,6 +114,10 @@ pub const CSV_HEADER: [&str; N_COLUMNS] = [
     "xi_hat_A1",
     "xi_hat_A2",
     "xi_hat_kr",
+    "e_tool",
+    "tool_defl",
+    "eta_bend",
+    "eta_tors",
 ];
 
 // The header's ξ̂ names follow the core's XI_NAMES.
@@ -153,7 +163,17 @@ impl Sample {
             x[6],
             x[7],
             x[8],
+            self.tool_error(),
+            self.tool_defl,
+            self.eta_bend,
+            self.eta_tors,
         ]
+    }
+
+    /// Tool-point error in x, `x + h·sinθ + tool_defl − x_d` (true), m: where the end-effector's
+    /// tool is, against where the reference puts it (on the beam's midline at `x_d`).
+    pub fn tool_error(&self) -> f64 {
+        self.x + self.h * self.theta.sin() + self.tool_defl - self.x_ref
     }
 
     /// Motor tracking errors `x_i − x_d` (true), m.

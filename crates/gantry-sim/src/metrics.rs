@@ -1,5 +1,8 @@
-//! Metrics of a run over a time window: max |·|, RMS and settling time of the errors, peak and
-//! RMS of the forces.
+//! Metrics of a run over a time window: max |·|, RMS and settling times of the errors (true and
+//! as the encoders measured them, both motors, the tool point), peak, RMS, time at the limit and
+//! chatter of the forces, and a status ([`RunStatus`]).
+
+use gantry_core::ForceLimits;
 
 use crate::error::{ConfigError, MetricsError};
 use crate::log::{Sample, SimLog};
@@ -11,13 +14,65 @@ pub struct MetricsOptions {
     pub settle_tol: f64,
     /// Fraction of the window, at its end, taken as steady state. Default 0.25. Range: (0, 1].
     pub steady_tail_fraction: f64,
+    /// Absolute band of [`ErrorStats::settle_s`], m. Default [`DEFAULT_SETTLE_BAND_M`].
+    /// Range: ≥ 0.
+    pub settle_band_m: f64,
+    /// Force limits the forces are judged against (peak = the saturation). Default
+    /// [`ForceLimits::default`].
+    pub limits: ForceLimits,
 }
+
+/// Default settle band: 10 µm, ten encoder counts (the paper's steady errors are a few µm for
+/// ARSCR and tens of µm for PD).
+pub const DEFAULT_SETTLE_BAND_M: f64 = 10e-6;
+
+/// A sample counts as at the force limit when `|u| ≥ (1 − 1e-9)·peak`.
+pub const AT_LIMIT_REL: f64 = 1.0 - 1e-9;
+
+/// [`RunStatus::Saturating`] when more than this fraction of the window's samples has a force
+/// at its limit (0.1 %).
+pub const SATURATING_FRACTION: f64 = 1e-3;
+
+/// [`RunStatus::LimitCycle`] when a force's chatter (RMS of the sample-to-sample change) exceeds
+/// this fraction of its peak limit (10 %: a sustained swing of 400 N per sample on the bench).
+pub const LIMIT_CYCLE_CHATTER_FRACTION: f64 = 0.1;
 
 impl Default for MetricsOptions {
     fn default() -> Self {
         Self {
             settle_tol: 0.1,
             steady_tail_fraction: 0.25,
+            settle_band_m: DEFAULT_SETTLE_BAND_M,
+            limits: ForceLimits::default(),
+        }
+    }
+}
+
+/// What happened in a run, worst first: the first that applies of
+/// diverged → limit cycle → over continuous rating → saturating → ok.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunStatus {
+    /// The run stopped on a divergence (a sanity limit or a non-finite value).
+    Diverged,
+    /// A force's chatter exceeds [`LIMIT_CYCLE_CHATTER_FRACTION`] of its peak limit.
+    LimitCycle,
+    /// A motor's RMS force exceeds its continuous rating (it would overheat).
+    OverContinuousRating,
+    /// More than [`SATURATING_FRACTION`] of the samples have a force at its limit.
+    Saturating,
+    /// None of the above.
+    Ok,
+}
+
+impl RunStatus {
+    /// The label used in tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Diverged => "diverged",
+            Self::LimitCycle => "limit cycle",
+            Self::OverContinuousRating => "over continuous rating",
+            Self::Saturating => "saturating",
+            Self::Ok => "ok",
         }
     }
 }
@@ -35,6 +90,10 @@ pub struct ErrorStats {
     /// For a sinusoidal reference this is when the start-up transient has died down to the
     /// steady tracking envelope.
     pub settling_time_s: f64,
+    /// Settle time in an absolute band, s: the first sample time from which `|e| ≤
+    /// settle_band_m` holds up to the window's end; `None` ("never") when the last sample is
+    /// outside the band.
+    pub settle_s: Option<f64>,
 }
 
 /// Statistics of a motor force over the window, N.
@@ -44,6 +103,12 @@ pub struct ForceStats {
     pub peak_abs: f64,
     /// `√(mean u²)`, N (compare with the continuous rating).
     pub rms: f64,
+    /// `rms / continuous rating`.
+    pub rms_over_continuous: f64,
+    /// Fraction of the window's samples with `|u|` at the peak limit.
+    pub at_limit_fraction: f64,
+    /// Chatter: RMS of the sample-to-sample change `u_k − u_{k−1}` in the window, N.
+    pub chatter_rms: f64,
 }
 
 /// Metrics of a run over `[t0_s, t1_s]` (true state, applied forces).
@@ -63,6 +128,37 @@ pub struct Metrics {
     pub e_motor: [ErrorStats; 2],
     /// Applied motor forces `u_i`, N.
     pub u: [ForceStats; 2],
+    /// `e_s` as the encoders measured it, `x1_meas − x2_meas`, m.
+    pub e_s_meas: ErrorStats,
+    /// `e_x` as the encoders measured it, `(x1_meas + x2_meas)/2 − x_d`, m.
+    pub e_x_meas: ErrorStats,
+    /// Tool-point error in x ([`Sample::tool_error`]), m.
+    pub e_tool: ErrorStats,
+}
+
+impl Metrics {
+    /// The run's status; `diverged` tells whether the run stopped on a divergence.
+    pub fn status(&self, diverged: bool, limits: &ForceLimits) -> RunStatus {
+        if diverged {
+            return RunStatus::Diverged;
+        }
+        let lc =
+            (0..2).any(|i| self.u[i].chatter_rms > LIMIT_CYCLE_CHATTER_FRACTION * limits.peak_n[i]);
+        if lc {
+            return RunStatus::LimitCycle;
+        }
+        if self.u.iter().any(|u| u.rms_over_continuous > 1.0) {
+            return RunStatus::OverContinuousRating;
+        }
+        if self
+            .u
+            .iter()
+            .any(|u| u.at_limit_fraction > SATURATING_FRACTION)
+        {
+            return RunStatus::Saturating;
+        }
+        RunStatus::Ok
+    }
 }
 
 impl Metrics {
@@ -126,19 +222,30 @@ impl Metrics {
                 end_s: end,
             });
         }
+        let b = opt.settle_band_m;
+        if !b.is_finite() || b < 0.0 {
+            return Err(ConfigError::new("settle_band_m", b, "must be finite and >= 0").into());
+        }
+        opt.limits
+            .validate()
+            .map_err(|e| ConfigError::from_param("limits", e))?;
         let tail_start = t1_s - f * (t1_s - t0_s);
-        let es = error_stats(w, t0_s, tail_start, opt.settle_tol, |s| s.e_s);
-        let ex = error_stats(w, t0_s, tail_start, opt.settle_tol, |s| s.e_x);
-        let e1 = error_stats(w, t0_s, tail_start, opt.settle_tol, |s| s.x1 - s.x_ref);
-        let e2 = error_stats(w, t0_s, tail_start, opt.settle_tol, |s| s.x2 - s.x_ref);
+        let st = |e: &dyn Fn(&Sample) -> f64| error_stats(w, t0_s, tail_start, opt, e);
+        let lim = &opt.limits;
         Ok(Self {
             t0_s,
             t1_s,
             n_samples: w.len(),
-            e_s: es,
-            e_x: ex,
-            e_motor: [e1, e2],
-            u: [force_stats(w, |s| s.u1), force_stats(w, |s| s.u2)],
+            e_s: st(&|s| s.e_s),
+            e_x: st(&|s| s.e_x),
+            e_motor: [st(&|s| s.x1 - s.x_ref), st(&|s| s.x2 - s.x_ref)],
+            u: [
+                force_stats(w, lim.peak_n[0], lim.continuous_n[0], |s| s.u1),
+                force_stats(w, lim.peak_n[1], lim.continuous_n[1], |s| s.u2),
+            ],
+            e_s_meas: st(&|s| s.x1_meas - s.x2_meas),
+            e_x_meas: st(&|s| 0.5 * (s.x1_meas + s.x2_meas) - s.x_ref),
+            e_tool: st(&|s| s.tool_error()),
         })
     }
 }
@@ -147,9 +254,10 @@ fn error_stats(
     w: &[Sample],
     t0: f64,
     tail_start: f64,
-    tol: f64,
-    e: impl Fn(&Sample) -> f64,
+    opt: &MetricsOptions,
+    e: &dyn Fn(&Sample) -> f64,
 ) -> ErrorStats {
+    let tol = opt.settle_tol;
     let mut max_abs = 0.0f64;
     let mut sq = 0.0;
     let mut e_ss = 0.0f64;
@@ -168,23 +276,57 @@ fn error_stats(
         Some(i) => w[i].t,
         None => t0,
     };
+    let band_abs = opt.settle_band_m;
+    let settle_s = match w.iter().rposition(|s| {
+        let v = e(s);
+        v.is_nan() || v.abs() > band_abs
+    }) {
+        None => Some(t0),
+        Some(i) if i + 1 < w.len() => Some(w[i + 1].t),
+        Some(_) => None,
+    };
     ErrorStats {
         max_abs,
         rms: (sq / w.len() as f64).sqrt(),
         settling_time_s,
+        settle_s,
     }
 }
 
-fn force_stats(w: &[Sample], u: impl Fn(&Sample) -> f64) -> ForceStats {
+fn force_stats(
+    w: &[Sample],
+    peak_n: f64,
+    continuous_n: f64,
+    u: impl Fn(&Sample) -> f64,
+) -> ForceStats {
     let mut peak_abs = 0.0f64;
     let mut sq = 0.0;
+    let mut at_limit = 0usize;
+    let mut dsq = 0.0;
+    let mut prev: Option<f64> = None;
     for s in w {
         let v = u(s);
         peak_abs = peak_abs.max(v.abs());
         sq += v * v;
+        if v.abs() >= AT_LIMIT_REL * peak_n {
+            at_limit += 1;
+        }
+        if let Some(p) = prev {
+            dsq += (v - p) * (v - p);
+        }
+        prev = Some(v);
     }
+    let n = w.len() as f64;
+    let rms = (sq / n).sqrt();
     ForceStats {
         peak_abs,
-        rms: (sq / w.len() as f64).sqrt(),
+        rms,
+        rms_over_continuous: rms / continuous_n,
+        at_limit_fraction: at_limit as f64 / n,
+        chatter_rms: if w.len() > 1 {
+            (dsq / (n - 1.0)).sqrt()
+        } else {
+            0.0
+        },
     }
 }

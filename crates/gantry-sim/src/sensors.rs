@@ -7,6 +7,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 
 use crate::config::{SensorConfig, VelocityFilter};
+use crate::truth::Interpolation;
 
 /// Stateful sensor chain of both motors: noise → quantization → backward difference →
 /// low-pass. Built from a [`SensorConfig`]; one call per sample.
@@ -18,6 +19,7 @@ pub struct Sensors {
     rng: Pcg64Mcg,
     prev_m: Option<[f64; 2]>,
     v_mps: [f64; 2],
+    interp: Option<Interpolation>,
 }
 
 impl Sensors {
@@ -36,13 +38,25 @@ impl Sensors {
             rng: Pcg64Mcg::seed_from_u64(cfg.noise_seed),
             prev_m: None,
             v_mps: [0.0; 2],
+            interp: None,
         }
     }
 
-    /// Encoder reading of one true position, m: noise added, then rounded to the resolution.
+    /// The same chain with the scales' interpolation error added to each reading (before noise
+    /// and quantization); `None` keeps the ideal scale.
+    pub fn with_interpolation(mut self, interp: Option<Interpolation>) -> Self {
+        self.interp = interp;
+        self
+    }
+
+    /// Encoder reading of head `i` at true position `x_m`, m: interpolation error and noise
+    /// added, then rounded to the resolution.
     #[inline]
-    fn encoder(&mut self, x_m: f64) -> f64 {
+    fn encoder(&mut self, i: usize, x_m: f64) -> f64 {
         let mut x = x_m;
+        if let Some(ip) = &self.interp {
+            x += ip.error_m(i, x_m);
+        }
         if self.cfg.noise_std_m > 0.0 {
             let z: f64 = StandardNormal.sample(&mut self.rng);
             x += self.cfg.noise_std_m * z;
@@ -68,7 +82,7 @@ impl Sensors {
                 hd_mps: s[5],
             };
         }
-        let xm = [self.encoder(x_true[0]), self.encoder(x_true[1])];
+        let xm = [self.encoder(0, x_true[0]), self.encoder(1, x_true[1])];
         if let Some(prev) = self.prev_m {
             for i in 0..2 {
                 let fd = (xm[i] - prev[i]) / self.ts_s;

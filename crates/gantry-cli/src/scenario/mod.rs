@@ -8,6 +8,7 @@
 //! closest key for a misspelling.
 
 pub mod schema;
+pub mod truth;
 
 use std::fmt::Display;
 use std::path::{Path, PathBuf};
@@ -1037,6 +1038,7 @@ pub fn resolve(
         disturbance,
         initial,
         sanity,
+        truth: truth::resolve_truth(&f.truth),
     };
     sim.validate().map_err(from_config)?;
 

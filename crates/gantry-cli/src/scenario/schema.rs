@@ -49,6 +49,9 @@ pub struct ScenarioFile {
     /// What to compute and write.
     #[serde(default)]
     pub output: OutputToml,
+    /// Truth-plant effects (`super::truth`). Default: all off.
+    #[serde(default)]
+    pub truth: super::truth::TruthToml,
 }
 
 /// Plant presets.

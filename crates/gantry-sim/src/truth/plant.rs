@@ -1,0 +1,728 @@
+//! The truth plant's dynamics and its sampled-data loop.
+//!
+//! State `y = (x, θ, h, ẋ, θ̇, ḣ, η_b, η_t, η̇_b, η̇_t)`. Per derivative evaluation the
+//! accelerations solve the coupled system `M_aug·z + Gᵀμ = rhs`, `G·z = g` (an 8×8 LU): `M_aug`
+//! is the core's 3×3 mass matrix bordered by the two modes ([`super::beam_modes`]), the rows of
+//! `G` are the active constraints — `ḧ` prescribed (multiplier `−F_h`) and, for each stuck
+//! motor `i`, `ẍ_i = 0` (multiplier: the friction force holding it). Between events the
+//! right-hand side is smooth: a slipping motor's friction uses its stored direction of motion,
+//! and a zero crossing of its velocity inside a sub-step is located (Illinois regula falsi on
+//! the RK4 step length), the motor stopped there, and stick/slip decided from the holding
+//! force.
+
+use gantry_core::control::Signals;
+use gantry_core::model::{bias_forces, friction_n, mass_matrix, motor_from_beam};
+use gantry_core::params::PlantParams;
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use super::beam_modes::mode_shape;
+use super::friction::{FrictionModel, StictionParams};
+use super::TruthConfig;
+use crate::config::{EndEffectorMotion, SimConfig};
+use crate::engine::{check_state, diverged, end_effector_at, DistGen, Drive, STATE_NAMES};
+use crate::error::SimError;
+use crate::log::{Sample, SimLog};
+use crate::profile::Disturbance;
+use crate::sensors::Sensors;
+use gantry_core::model::EndEffectorInput;
+
+/// Length of the truth state.
+pub(crate) const NT: usize = 10;
+
+/// Most stick–slip events located inside one RK4 sub-step; beyond it the sub-step is taken as is
+/// (never reached in the scenarios: a guard against Zeno chattering).
+const MAX_EVENTS_PER_SUBSTEP: u32 = 16;
+
+/// A located crossing is accepted when the motor's speed there is below this, m/s.
+const EVENT_SPEED_TOL_MPS: f64 = 1e-11;
+
+type Mat8 = SMatrix<f64, 8, 8>;
+type Vec8 = SVector<f64, 8>;
+
+/// Everything held over one sample interval, plus the stick state.
+pub(crate) struct Ctx<'a> {
+    pub p: PlantParams,
+    pub truth: &'a TruthConfig,
+    pub ee: &'a EndEffectorMotion,
+    pub dist: &'a [DistGen; 2],
+    /// Base acceleration held over the interval, m/s².
+    pub base_mps2: f64,
+    /// Held command, N.
+    pub u: [f64; 2],
+    /// Lagged force at the interval start, N.
+    pub f0: [f64; 2],
+    pub t_k: f64,
+    /// `1/τ` of the current loop, 1/s (`None`: no lag).
+    pub inv_tau: Option<f64>,
+    pub stiction: Option<StictionParams>,
+    pub stuck: [bool; 2],
+    /// Direction of motion `±1` of a slipping motor (kept across `v = 0`).
+    pub dir: [f64; 2],
+}
+
+/// One evaluation of the dynamics.
+pub(crate) struct Eval {
+    pub d: [f64; NT],
+    /// Force along the beam on the end-effector, N.
+    pub f_h: f64,
+    /// Friction forces, N (the holding force of a stuck motor).
+    pub friction: [f64; 2],
+}
+
+impl Ctx<'_> {
+    /// Lagged command at time `t`: `u + (F0 − u)·e^(−(t − t_k)/τ)`.
+    #[inline]
+    pub fn f_lag(&self, t: f64) -> [f64; 2] {
+        match self.inv_tau {
+            Some(a) => {
+                let e = (-(t - self.t_k) * a).exp();
+                [
+                    self.u[0] + (self.f0[0] - self.u[0]) * e,
+                    self.u[1] + (self.f0[1] - self.u[1]) * e,
+                ]
+            }
+            None => self.u,
+        }
+    }
+
+    /// Derivative and forces at `(t, y)` with the current stick flags.
+    pub fn eval(&self, t: f64, y: &[f64; NT]) -> Eval {
+        let p = &self.p;
+        let lb = p.lb_m;
+        let l = 0.5 * lb;
+        let eei = end_effector_at(self.ee, t);
+        let (h, hd, hdd) = match eei {
+            EndEffectorInput::Prescribed {
+                h_m,
+                hd_mps,
+                hdd_mps2,
+            } => (h_m, hd_mps, Some(hdd_mps2)),
+            EndEffectorInput::Force { .. } => (y[2], y[5], None),
+        };
+        let q = Vector3::new(y[0], y[1], h);
+        let qd = Vector3::new(y[3], y[4], hd);
+        let x = motor_from_beam(lb, y[0], y[1]);
+        let v = motor_from_beam(lb, y[3], y[4]);
+        let f_lag = self.f_lag(t);
+        let drive = &self.truth.drive;
+        let mut net = [0.0; 2];
+        let mut friction = [0.0; 2];
+        let smooth = match self.stiction {
+            None => friction_n(p, v),
+            Some(_) => [0.0; 2],
+        };
+        let cable = self.truth.disturbances.cable;
+        for i in 0..2 {
+            let mut d = self.dist[i].at(t);
+            if i == 0 {
+                if let Some(c) = &cable {
+                    d += c.at(x[0]);
+                }
+            }
+            let fr = match &self.stiction {
+                None => smooth[i],
+                Some(_) if self.stuck[i] => 0.0,
+                Some(s) => s.slip_n(p.coulomb_n[i], p.viscous_n_s_per_m[i], self.dir[i], v[i]),
+            };
+            friction[i] = fr;
+            net[i] = drive.force_n(i, f_lag[i], x[i]) - fr - d;
+        }
+        let m3 = mass_matrix(p, &q);
+        let c3 = bias_forces(p, &q, &qd);
+        let mut m = Mat8::zeros();
+        let mut b = Vec8::zeros();
+        for r in 0..3 {
+            for c in 0..3 {
+                m[(r, c)] = m3[(r, c)];
+            }
+        }
+        b[0] = net[0] + net[1] - c3[0];
+        b[1] = l * (net[1] - net[0]) - c3[1];
+        b[2] = -c3[2];
+        if let EndEffectorInput::Force { force_n } = eei {
+            b[2] += force_n;
+        }
+        let phi = mode_shape(h, lb);
+        let mh = p.mh_kg;
+        let modes = self.truth.beam.modes();
+        for (j, mode) in modes.iter().enumerate() {
+            let r = 3 + j;
+            match mode {
+                Some(md) => {
+                    let mjj = md.modal_mass_kg + mh * phi * phi;
+                    m[(r, r)] = mjj;
+                    m[(0, r)] = md.coupling_kg + mh * phi;
+                    m[(r, 0)] = m[(0, r)];
+                    m[(1, r)] = mh * phi * h;
+                    m[(r, 1)] = m[(1, r)];
+                    let c = 2.0 * md.damping_ratio * (md.stiffness_n_per_m * mjj).sqrt();
+                    b[r] = -md.stiffness_n_per_m * y[6 + j] - c * y[8 + j];
+                }
+                None => m[(r, r)] = 1.0,
+            }
+        }
+        if modes[0].is_some() && modes[1].is_some() {
+            m[(3, 4)] = mh * phi * phi;
+            m[(4, 3)] = m[(3, 4)];
+        }
+        if self.base_mps2 != 0.0 {
+            for r in 0..5 {
+                b[r] -= self.base_mps2 * m[(r, 0)];
+            }
+        }
+        // Constraint rows 5 (h), 6 (motor 1 stuck), 7 (motor 2 stuck); inactive: μ = 0.
+        match hdd {
+            Some(a) => {
+                m[(5, 2)] = 1.0;
+                m[(2, 5)] = 1.0;
+                b[5] = a;
+            }
+            None => m[(5, 5)] = 1.0,
+        }
+        for i in 0..2 {
+            let r = 6 + i;
+            if self.stuck[i] {
+                let g = if i == 0 { -l } else { l };
+                m[(r, 0)] = 1.0;
+                m[(0, r)] = 1.0;
+                m[(r, 1)] = g;
+                m[(1, r)] = g;
+            } else {
+                m[(r, r)] = 1.0;
+            }
+        }
+        let z = m.lu().solve(&b).unwrap_or(Vec8::repeat(f64::NAN));
+        for i in 0..2 {
+            if self.stuck[i] {
+                friction[i] = z[6 + i];
+            }
+        }
+        let f_h = match eei {
+            EndEffectorInput::Force { force_n } => force_n,
+            EndEffectorInput::Prescribed { .. } => -z[5],
+        };
+        Eval {
+            d: [y[3], y[4], hd, z[0], z[1], z[2], y[8], y[9], z[3], z[4]],
+            f_h,
+            friction,
+        }
+    }
+
+    /// One RK4 step of length `h_s` from `(t, y)` with the current flags.
+    fn rk4(&self, t: f64, h_s: f64, y: &[f64; NT]) -> [f64; NT] {
+        let k1 = self.eval(t, y).d;
+        let half = 0.5 * h_s;
+        let k2 = self.eval(t + half, &axpy(y, half, &k1)).d;
+        let k3 = self.eval(t + half, &axpy(y, half, &k2)).d;
+        let k4 = self.eval(t + h_s, &axpy(y, h_s, &k3)).d;
+        let mut out = [0.0; NT];
+        let w = h_s / 6.0;
+        for i in 0..NT {
+            out[i] = y[i] + w * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        }
+        out
+    }
+
+    /// Releases stuck motors whose holding force exceeds the breakaway force (the largest
+    /// excess first, then the other is re-checked with the first one slipping).
+    fn release(&mut self, t: f64, y: &[f64; NT]) {
+        let Some(s) = self.stiction else { return };
+        for _ in 0..2 {
+            if !self.stuck[0] && !self.stuck[1] {
+                return;
+            }
+            let e = self.eval(t, y);
+            let mut best: Option<(usize, f64)> = None;
+            for i in 0..2 {
+                if self.stuck[i] {
+                    let fs = s.breakaway_n(self.p.coulomb_n[i]);
+                    let excess = e.friction[i].abs() - fs;
+                    if excess > 0.0 && best.is_none_or(|(_, b)| excess > b) {
+                        best = Some((i, excess));
+                    }
+                }
+            }
+            match best {
+                Some((i, _)) => {
+                    self.stuck[i] = false;
+                    self.dir[i] = if e.friction[i] > 0.0 { 1.0 } else { -1.0 };
+                }
+                None => return,
+            }
+        }
+    }
+
+    /// Event function of motor `i` after a step `tau` from `(t, y)` ending in `yy`: for a
+    /// slipping motor its velocity along its direction of motion, for a stuck one the margin
+    /// `F_s − |holding force|`. Non-negative while no event has happened.
+    fn event_value(&self, t: f64, tau: f64, yy: &[f64; NT], i: usize, hold: Option<f64>) -> f64 {
+        let lb = self.p.lb_m;
+        if self.stuck[i] {
+            let fs = match &self.stiction {
+                Some(s) => s.breakaway_n(self.p.coulomb_n[i]),
+                None => f64::INFINITY,
+            };
+            let f = match hold {
+                Some(f) => f,
+                None => self.eval(t + tau, yy).friction[i],
+            };
+            fs - f.abs()
+        } else {
+            motor_from_beam(lb, yy[3], yy[4])[i] * self.dir[i]
+        }
+    }
+
+    /// Advances `y` over one sub-step `[t0, t1]`, locating stick–slip events: a slipping motor's
+    /// velocity reaching 0 (it stops; it sticks unless the holding force exceeds breakaway) and
+    /// a stuck motor's holding force reaching `F_s` (it breaks away).
+    pub fn substep(&mut self, t0: f64, t1: f64, y: &mut [f64; NT]) {
+        let lb = self.p.lb_m;
+        let mut t = t0;
+        let mut events = 0;
+        loop {
+            self.release(t, y);
+            let h = t1 - t;
+            let y1 = self.rk4(t, h, y);
+            if self.stiction.is_none() || events >= MAX_EVENTS_PER_SUBSTEP {
+                *y = y1;
+                return;
+            }
+            let hold_end = if self.stuck[0] || self.stuck[1] {
+                Some(self.eval(t1, &y1).friction)
+            } else {
+                None
+            };
+            let fired: [bool; 2] =
+                [0, 1].map(|i| self.event_value(t, h, &y1, i, hold_end.map(|f| f[i])) <= 0.0);
+            if !fired[0] && !fired[1] {
+                *y = y1;
+                return;
+            }
+            let mut best: Option<(f64, usize)> = None;
+            for (i, &c) in fired.iter().enumerate() {
+                if c {
+                    let tau = self.locate(t, y, h, i);
+                    if best.is_none_or(|(b, _)| tau < b) {
+                        best = Some((tau, i));
+                    }
+                }
+            }
+            let Some((tau, i)) = best else {
+                *y = y1;
+                return;
+            };
+            *y = self.rk4(t, tau, y);
+            if self.stuck[i] {
+                let f = self.eval(t + tau, y).friction[i];
+                self.stuck[i] = false;
+                self.dir[i] = if f > 0.0 { 1.0 } else { -1.0 };
+            } else {
+                stop_motor(lb, y, i);
+                self.stuck[i] = true;
+            }
+            t += tau;
+            events += 1;
+            if t1 - t <= 1e-15 * t1.abs().max(1.0) {
+                return;
+            }
+        }
+    }
+
+    /// Step length in `(0, h]` at which motor `i`'s event function reaches 0 (Illinois
+    /// method; `g(0) ≥ 0 ≥ g(h)`). Returns the bracket end on the fired side.
+    fn locate(&self, t: f64, y: &[f64; NT], h: f64, i: usize) -> f64 {
+        let g = |tau: f64| {
+            let yy = self.rk4(t, tau, y);
+            self.event_value(t, tau, &yy, i, None)
+        };
+        let tol = if self.stuck[i] {
+            1e-9
+        } else {
+            EVENT_SPEED_TOL_MPS
+        };
+        let (mut a, mut ga) = (0.0, g(0.0).max(0.0));
+        let (mut b, mut gb) = (h, g(h));
+        let mut side = 0i8;
+        for _ in 0..60 {
+            if gb.abs() < tol || (b - a) < 1e-14 {
+                break;
+            }
+            let c = if ga - gb > 0.0 {
+                b - gb * (b - a) / (gb - ga)
+            } else {
+                0.5 * (a + b)
+            };
+            let c = if c > a && c < b { c } else { 0.5 * (a + b) };
+            let gc = g(c);
+            if gc > 0.0 {
+                a = c;
+                ga = gc;
+                if side == -1 {
+                    gb *= 0.5;
+                }
+                side = -1;
+            } else {
+                b = c;
+                gb = gc;
+                if side == 1 {
+                    ga *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        b
+    }
+}
+
+/// Sets motor `i`'s velocity to exactly 0, keeping the other motor's velocity.
+fn stop_motor(lb: f64, y: &mut [f64; NT], i: usize) {
+    let mut v = motor_from_beam(lb, y[3], y[4]);
+    v[i] = 0.0;
+    y[3] = 0.5 * (v[0] + v[1]);
+    y[4] = (v[1] - v[0]) / lb;
+}
+
+#[inline(always)]
+fn axpy(y: &[f64; NT], a: f64, k: &[f64; NT]) -> [f64; NT] {
+    let mut out = [0.0; NT];
+    for i in 0..NT {
+        out[i] = y[i] + a * k[i];
+    }
+    out
+}
+
+/// Tool-point x deflection from the modes at end-effector offset `h_m`, m.
+#[inline]
+pub(crate) fn tool_deflection_m(truth: &TruthConfig, lb_m: f64, h_m: f64, y: &[f64; NT]) -> f64 {
+    let phi = mode_shape(h_m, lb_m);
+    let mut d = 0.0;
+    let modes = truth.beam.modes();
+    for (j, m) in modes.iter().enumerate() {
+        if m.is_some() {
+            d += phi * y[6 + j];
+        }
+    }
+    d
+}
+
+/// The sampled-data loop on the truth plant (see [`crate::engine::simulate`] for the order of
+/// operations per sample; the same order is kept here).
+pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
+    let truth = &cfg.truth;
+    let p0 = cfg.plant;
+    let lb = p0.lb_m;
+    let ts = cfg.ts_s;
+    let n = cfg.n_intervals();
+    let ic = &cfg.initial;
+    let h0 = match &cfg.end_effector {
+        EndEffectorMotion::Prescribed(tr) => tr.eval(0.0).pos_m,
+        EndEffectorMotion::Force(_) => ic.h_m,
+    };
+    let m = truth.substeps_for(cfg.substeps, ts, p0.mh_kg, h0, lb);
+    let h_sub = ts / f64::from(m);
+    let mut drive = drive;
+    let name = match &mut drive {
+        Drive::Closed(c) => {
+            c.reset();
+            c.name()
+        }
+        Drive::Open(_) => "open-loop",
+    };
+    let mut log = SimLog::with_capacity(ts, name, (n + 1) as usize);
+    let mut y = [0.0; NT];
+    y[..6].copy_from_slice(&[
+        ic.x_m,
+        ic.skew_m / lb,
+        ic.h_m,
+        ic.xd_mps,
+        ic.skew_rate_mps / lb,
+        ic.hd_mps,
+    ]);
+    let mut sensors = Sensors::new(&cfg.sensors, ts).with_interpolation(truth.interpolation);
+    let mut dist = [
+        DistGen::new(cfg.disturbance[0], ts),
+        DistGen::new(cfg.disturbance[1], ts),
+    ];
+    let mut base = DistGen::new(
+        match truth.disturbances.base {
+            Some(b) => Disturbance::Random {
+                std_n: b.std_mps2,
+                bandwidth_hz: b.bandwidth_hz,
+                seed: b.seed,
+            },
+            None => Disturbance::None,
+        },
+        ts,
+    );
+    let stiction = match truth.friction {
+        FrictionModel::Stiction(s) => Some(s),
+        FrictionModel::Smooth => None,
+    };
+    let v_init = motor_from_beam(lb, y[3], y[4]);
+    let mut stuck = [false; 2];
+    let mut dir = [1.0; 2];
+    for i in 0..2 {
+        stuck[i] = stiction.is_some() && v_init[i] == 0.0;
+        dir[i] = if v_init[i] < 0.0 { -1.0 } else { 1.0 };
+    }
+    let inv_tau = truth
+        .drive
+        .current_bandwidth_hz
+        .map(|f| 2.0 * std::f64::consts::PI * f);
+    let mut f_lag = [0.0; 2];
+    let mut pending = [0.0; 2];
+
+    for k in 0..=n {
+        let t = k as f64 * ts;
+        let mut p = p0;
+        if let Some(pc) = truth.disturbances.payload {
+            if t >= pc.t_s {
+                p.mh_kg += pc.delta_kg;
+            }
+        }
+        let ee = end_effector_at(&cfg.end_effector, t);
+        if let EndEffectorInput::Prescribed { h_m, hd_mps, .. } = ee {
+            y[2] = h_m;
+            y[5] = hd_mps;
+        }
+        let mut s6 = [0.0; 6];
+        s6.copy_from_slice(&y[..6]);
+        if let Some((sig, v, lim)) = check_state(cfg, &s6) {
+            return Err(diverged(sig, t, v, lim, log));
+        }
+        for (j, name) in ["eta_bend", "eta_tors", "eta_bend_rate", "eta_tors_rate"]
+            .into_iter()
+            .enumerate()
+        {
+            let v = y[6 + j];
+            if !v.is_finite() {
+                return Err(diverged(name, t, v, f64::INFINITY, log));
+            }
+        }
+        let r = cfg.reference.eval(t);
+        let meas = sensors.measure(&s6, lb);
+        let (cmd, sig) = match &mut drive {
+            Drive::Closed(c) => {
+                let u = c.update(t, &meas, &r).u_n;
+                (u, c.signals())
+            }
+            Drive::Open(o) => {
+                let u = o.eval(t);
+                let sig = Signals {
+                    u_unsat_n: u,
+                    ..Signals::default()
+                };
+                (u, sig)
+            }
+        };
+        for (i, name) in ["u1", "u2"].into_iter().enumerate() {
+            if !cmd[i].is_finite() {
+                return Err(diverged(name, t, cmd[i], f64::INFINITY, log));
+            }
+        }
+        let sat = cfg.limits.clamp(cmd);
+        let applied = if cfg.computation_delay {
+            core::mem::replace(&mut pending, sat)
+        } else {
+            sat
+        };
+        let mut ctx = Ctx {
+            p,
+            truth,
+            ee: &cfg.end_effector,
+            dist: &dist,
+            base_mps2: base.at(t),
+            u: applied,
+            f0: f_lag,
+            t_k: t,
+            inv_tau,
+            stiction,
+            stuck,
+            dir,
+        };
+        ctx.release(t, &y);
+        let e0 = ctx.eval(t, &y);
+        for (v, name) in e0.d[3..6].iter().zip(["xdd", "thetadd", "hdd"]) {
+            if !v.is_finite() {
+                return Err(diverged(name, t, *v, f64::INFINITY, log));
+            }
+        }
+        let x = motor_from_beam(lb, y[0], y[1]);
+        let v = motor_from_beam(lb, y[3], y[4]);
+        let d = [dist[0].at(t), dist[1].at(t)];
+        let defl = tool_deflection_m(truth, lb, y[2], &y);
+        log.samples.push(Sample {
+            t,
+            x1: x[0],
+            x2: x[1],
+            x: y[0],
+            theta: y[1],
+            h: y[2],
+            v1: v[0],
+            v2: v[1],
+            x_ref: r.pos_m,
+            v_ref: r.vel_mps,
+            e_s: x[0] - x[1],
+            e_x: 0.5 * (x[0] + x[1]) - r.pos_m,
+            u1: applied[0],
+            u2: applied[1],
+            x1_meas: meas.x_m[0],
+            x2_meas: meas.x_m[1],
+            v1_est: meas.v_mps[0],
+            v2_est: meas.v_mps[1],
+            u1_unsat: sig.u_unsat_n[0],
+            u2_unsat: sig.u_unsat_n[1],
+            d1: d[0],
+            d2: d[1],
+            f_h: e0.f_h,
+            lyapunov: sig.lyapunov,
+            lambda: sig.lambda_per_s,
+            epsilon_eff: sig.epsilon_eff_w,
+            xi_hat: sig.xi_hat,
+            tool_defl: defl,
+            eta_bend: y[6],
+            eta_tors: y[7],
+        });
+        if k == n {
+            break;
+        }
+        for j in 0..m {
+            let t0 = t + f64::from(j) * h_sub;
+            let t1 = if j + 1 == m {
+                (k + 1) as f64 * ts
+            } else {
+                t + f64::from(j + 1) * h_sub
+            };
+            ctx.substep(t0, t1, &mut y);
+            if let Some(bad) = y.iter().position(|v| !v.is_finite()) {
+                let name = if bad < 6 { STATE_NAMES[bad] } else { "eta" };
+                return Err(diverged(name, t1, y[bad], f64::INFINITY, log));
+            }
+        }
+        f_lag = ctx.f_lag((k + 1) as f64 * ts);
+        stuck = ctx.stuck;
+        dir = ctx.dir;
+        dist[0].advance();
+        dist[1].advance();
+        base.advance();
+    }
+    Ok(log)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::truth::{BeamMode, BeamModes};
+    use gantry_core::trajectory::Trajectory;
+
+    /// Mechanical energy of the truth state with the end-effector held at `h` (ḣ = 0):
+    /// `½ẏᵀM_aug ẏ + ½kr·θ² + tensile + ½Σk_j·η_j²`, rebuilt here from the documented energy
+    /// (not from `Ctx::eval`).
+    fn energy(p: &PlantParams, modes: &BeamModes, y: &[f64; NT]) -> f64 {
+        let st = gantry_core::model::PlantState::from_array(&[y[0], y[1], y[2], y[3], y[4], 0.0]);
+        let mut e = gantry_core::model::energy(p, &st);
+        let phi = mode_shape(y[2], p.lb_m);
+        let (xd, thd) = (y[3], y[4]);
+        let mut defl_rate = 0.0;
+        for (j, m) in modes.modes().iter().enumerate() {
+            if let Some(m) = m {
+                let etad = y[8 + j];
+                e += 0.5 * m.modal_mass_kg * etad * etad + m.coupling_kg * xd * etad;
+                e += 0.5 * m.stiffness_n_per_m * y[6 + j] * y[6 + j];
+                defl_rate += phi * etad;
+            }
+        }
+        // End-effector: ½mh·(v_x + Σφη̇)² − ½mh·v_x², small-angle v_x = ẋ + h·θ̇.
+        let vx = xd + y[2] * thd;
+        e += p.mh_kg * (vx * defl_rate + 0.5 * defl_rate * defl_rate);
+        e
+    }
+
+    /// Returns (E0, E1, modal part of E0, bending zero crossings).
+    fn run(damping: f64, moving: bool) -> (f64, f64, f64, i32) {
+        let mut p = PlantParams::paper();
+        p.coulomb_n = [0.0; 2];
+        p.viscous_n_s_per_m = [0.0; 2];
+        let d = BeamModes::derived();
+        let with = |m: Option<BeamMode>| {
+            m.map(|m| BeamMode {
+                damping_ratio: damping,
+                ..m
+            })
+        };
+        let truth = TruthConfig {
+            beam: BeamModes {
+                bending: with(d.bending),
+                torsion: with(d.torsion),
+            },
+            ..TruthConfig::default()
+        };
+        let ee = EndEffectorMotion::Prescribed(Trajectory::Constant { position_m: 0.1 });
+        let dist = [
+            DistGen::new(Disturbance::None, 5e-4),
+            DistGen::new(Disturbance::None, 5e-4),
+        ];
+        let mut ctx = Ctx {
+            p,
+            truth: &truth,
+            ee: &ee,
+            dist: &dist,
+            base_mps2: 0.0,
+            u: [0.0; 2],
+            f0: [0.0; 2],
+            t_k: 0.0,
+            inv_tau: None,
+            stiction: None,
+            stuck: [false; 2],
+            dir: [1.0; 2],
+        };
+        let mut y = [0.0; NT];
+        y[2] = 0.1;
+        y[6] = 2e-6; // bending deflected
+        y[7] = -1e-6; // torsion deflected
+        if moving {
+            y[3] = 0.05; // beam moving
+            y[4] = 1e-3; // and turning
+            y[9] = 1e-3; // torsion moving
+        }
+        let e0 = energy(&p, &truth.beam, &y);
+        let mut rigid = y;
+        for v in &mut rigid[6..] {
+            *v = 0.0;
+        }
+        let modal0 = e0 - energy(&p, &truth.beam, &rigid);
+        let h = 2e-5;
+        let mut sign_changes = 0;
+        let mut prev = y[6];
+        for k in 0..5000 {
+            ctx.substep(k as f64 * h, (k + 1) as f64 * h, &mut y);
+            if y[6] * prev < 0.0 {
+                sign_changes += 1;
+            }
+            prev = y[6];
+        }
+        let e1 = energy(&p, &truth.beam, &y);
+        (e0, e1, modal0, sign_changes)
+    }
+
+    /// With damping off the modal system conserves the documented energy (0.1 s, ~28 bending
+    /// and ~70 torsion periods); with 2 % damping the energy decays. Fails if a coupling entry
+    /// of `M_aug` is missing or mis-signed (measured: dropping the end-effector's `mh·φ` term
+    /// from the x coupling gives a drift of 7.6e-3 instead of 6.8e-8), or if damping is ignored.
+    #[test]
+    fn modal_energy_conserved_without_damping_and_decays_with_it() {
+        let (e0, e1, _, crossings) = run(0.0, true);
+        let drift = (e1 - e0).abs() / e0;
+        println!("undamped: E0 = {e0:.6e} J, E1 = {e1:.6e} J, drift {drift:.2e}, {crossings} zero crossings");
+        assert!(drift < 1e-6, "drift {drift:e}");
+        assert!(crossings > 20, "the bending mode did not oscillate");
+        let (d0, d1, modal0, _) = run(0.02, false);
+        let lost = (d0 - d1) / modal0;
+        println!(
+            "damped: E0 = {d0:.6e} J, E1 = {d1:.6e} J, modal part {modal0:.3e} J, lost {lost:.2}"
+        );
+        // Starting from rest, the modes' energy goes into damping, apart from what the coupling
+        // leaves in the undamped rigid yaw mode (kr).
+        assert!(lost > 0.5 && lost <= 1.0 + 1e-6, "lost {lost}");
+    }
+}
