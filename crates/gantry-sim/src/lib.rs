@@ -6,6 +6,10 @@
 //! by fixed-step RK4 sub-steps. Sensors model 1 µm encoders, optional seeded noise and a
 //! filtered finite-difference velocity; an ideal option reads the true state.
 //!
+//! The plant is the controllers' design model unless [`SimConfig::truth`] switches on the truth
+//! plant's effects ([`truth`]); [`SimConfig::realistic`] switches all of them on, with the
+//! one-sample delay and encoder noise.
+//!
 //! ```
 //! use gantry_core::control::{Pd, PdGains};
 //! use gantry_sim::{run_closed_loop, Metrics, SimConfig};
