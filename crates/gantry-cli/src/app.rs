@@ -72,6 +72,8 @@ pub struct RunOptions {
     /// `--force`: write even where the output folder holds something gantry did not write; the
     /// old folder is kept beside the new one, never deleted.
     pub force: bool,
+    /// Bench of `gantry paper` (ignored by the other commands).
+    pub bench: crate::bench::Bench,
 }
 
 /// Most worker threads `--jobs` accepts.
@@ -331,6 +333,10 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
             scenario::load_str(&label, stem, src, Path::new("."), opt.overrides)
         })
         .collect::<Result<_, Box<Diagnostic>>>()?;
+    let mut scenarios = scenarios;
+    for sc in &mut scenarios {
+        opt.bench.apply(sc);
+    }
     check_resources(&scenarios.iter().collect::<Vec<_>>(), &out)?;
     let dir = prepare_out(
         &out,
@@ -456,6 +462,13 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
          'true bench' (PlantParams::paper_true_bench); the controllers' model values and ARSCR's \
          ξ0 are Table 2."
             .to_string(),
+        format!(
+            "Bench: {} (--bench realistic|ideal; realistic adds stiction and Stribeck friction, \
+             beam modes, ripple, cogging, current-loop lag, force-constant tolerance, cable drag, \
+             base vibration, a payload change at 12 s, encoder interpolation error and noise, \
+             and the one-sample computation delay; see docs/ASSUMPTIONS.md).",
+            opt.bench.label()
+        ),
     ];
     let html = report::html(&ReportInput {
         title: "gantry — the paper's experiment (PD, CCC, RSCR, ARSCR on S1 and S2)",
@@ -468,6 +481,10 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
     dir.write("report.html", html)?;
     let final_dir = dir.commit()?;
     pb.finish_and_clear();
+    say(&format!(
+        "Bench: {} (--bench realistic|ideal)",
+        opt.bench.label()
+    ))?;
     say(&format!("{table}{}", report::TABLE_NOTE))?;
     say(&verdict)?;
     say(&format!(

@@ -11,6 +11,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use gantry_cli::app::{self, RunOptions};
+use gantry_cli::bench::Bench;
 use gantry_cli::diag::{CliError, EXIT_OK};
 use gantry_cli::say::complain;
 use gantry_cli::scenario::Overrides;
@@ -60,6 +61,10 @@ enum Command {
         /// steady-state window becomes the second half of the run.
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         duration: Option<f64>,
+        /// The simulated bench: `realistic` (every truth-plant effect on, the one-sample delay
+        /// and encoder noise on) or `ideal` (the controllers' own model structure).
+        #[arg(long, value_enum, default_value_t = Bench::Realistic)]
+        bench: Bench,
     },
     /// Run one scenario file and write its log, table, figures and report.
     ///
@@ -115,6 +120,7 @@ fn main() -> ExitCode {
             jobs,
             quiet,
             duration,
+            bench,
         } => app::paper(&RunOptions {
             out,
             force,
@@ -123,6 +129,7 @@ fn main() -> ExitCode {
             overrides: Overrides {
                 duration_s: duration,
             },
+            bench,
         }),
         Command::Run {
             scenario,
@@ -141,6 +148,7 @@ fn main() -> ExitCode {
                 overrides: Overrides {
                     duration_s: duration,
                 },
+                bench: Bench::Ideal,
             },
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),

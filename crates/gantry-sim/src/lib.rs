@@ -6,6 +6,10 @@
 //! by fixed-step RK4 sub-steps. Sensors model 1 µm encoders, optional seeded noise and a
 //! filtered finite-difference velocity; an ideal option reads the true state.
 //!
+//! The plant is the controllers' design model unless [`SimConfig::truth`] switches on the truth
+//! plant's effects ([`truth`]); [`SimConfig::realistic`] switches all of them on, with the
+//! one-sample delay and encoder noise.
+//!
 //! ```
 //! use gantry_core::control::{Pd, PdGains};
 //! use gantry_sim::{run_closed_loop, Metrics, SimConfig};
@@ -27,13 +31,16 @@ pub mod log;
 pub mod metrics;
 pub mod profile;
 pub mod sensors;
+pub mod truth;
 
 pub use config::{
     EndEffectorMotion, InitialConditions, SanityLimits, SensorConfig, SimConfig, VelocityFilter,
     DEFAULT_H_M, DEFAULT_RESOLUTION_M, DEFAULT_SUBSTEPS, DEFAULT_TS_S, DEFAULT_VELOCITY_CUTOFF_HZ,
+    REALISTIC_NOISE_STD_M,
 };
 pub use engine::{run_closed_loop, run_open_loop, simulate, Drive};
 pub use error::{ConfigError, Divergence, MetricsError, SimError, TableError};
 pub use log::{Sample, SimLog, CSV_HEADER};
-pub use metrics::{ErrorStats, ForceStats, Metrics, MetricsOptions};
+pub use metrics::{ErrorStats, ForceStats, Metrics, MetricsOptions, RunStatus};
 pub use profile::{Disturbance, ForceProfile, ForceTable, OpenLoop};
+pub use truth::TruthConfig;

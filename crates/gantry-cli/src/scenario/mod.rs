@@ -9,6 +9,7 @@
 
 pub mod plausible;
 pub mod schema;
+pub mod truth;
 
 use std::fmt::Display;
 use std::path::{Path, PathBuf};
@@ -1114,6 +1115,7 @@ pub fn resolve(
         disturbance,
         initial,
         sanity,
+        truth: truth::resolve_truth(&f.truth),
     };
     plausible::sim(&sim)?;
     sim.validate().map_err(from_config)?;
