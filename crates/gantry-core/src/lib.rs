@@ -16,6 +16,8 @@
 pub mod control;
 pub mod design;
 pub mod error;
+pub mod estimator;
+pub mod linalg;
 pub mod model;
 pub mod params;
 pub mod trajectory;

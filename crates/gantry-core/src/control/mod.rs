@@ -9,6 +9,7 @@ pub mod arscr;
 pub mod ccc;
 pub mod guard;
 pub mod master_slave;
+pub mod observed;
 pub mod pd;
 pub mod projection;
 
@@ -16,6 +17,7 @@ pub use arscr::{Arscr, ArscrParams};
 pub use ccc::{Ccc, CccGains};
 pub use guard::{GuardParams, MeasurementGuard};
 pub use master_slave::MasterSlave;
+pub use observed::{Observed, ObservedParams};
 pub use pd::{Pd, PdGains};
 pub use projection::BoxProjection;
 
