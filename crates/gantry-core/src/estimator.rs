@@ -45,6 +45,16 @@ pub enum EstimatorKind {
         /// noise). Larger trusts the encoder more (higher bandwidth). Default 20 N. Range: > 0.
         force_noise_rms_n: f64,
     },
+    /// Steady-state Kalman filter on `(y, ẏ, d)` of each mode: the lumped force `d` is a random
+    /// walk. This is the estimator of the [`crate::control::Lqg`] controller.
+    KalmanDisturbance {
+        /// RMS of the white force on each motor, N, held per sample. Default 20 N. Range: > 0.
+        force_noise_rms_n: f64,
+        /// Drift of the lumped force on each motor, N/√s: the random walk's increment per
+        /// sample has RMS `drift·√Ts`. Larger tracks disturbances faster. Default 2e4 N/√s.
+        /// Range: > 0.
+        drift_n_per_sqrt_s: f64,
+    },
     /// Extended-state observer on `(y, ẏ, d)` of each mode, triple pole at `f_o`.
     Disturbance {
         /// Observer bandwidth `f_o`, Hz: every pole at `e^(−2π·f_o·Ts)`. Default 40 Hz.
@@ -94,6 +104,13 @@ impl EstimatorParams {
             EstimatorKind::LowPass { cutoff_hz } => positive("cutoff_hz", cutoff_hz)?,
             EstimatorKind::Kalman { force_noise_rms_n } => {
                 positive("force_noise_rms_n", force_noise_rms_n)?
+            }
+            EstimatorKind::KalmanDisturbance {
+                force_noise_rms_n,
+                drift_n_per_sqrt_s,
+            } => {
+                positive("force_noise_rms_n", force_noise_rms_n)?;
+                positive("drift_n_per_sqrt_s", drift_n_per_sqrt_s)?;
             }
             EstimatorKind::Disturbance { bandwidth_hz } => {
                 positive("bandwidth_hz", bandwidth_hz)?;
@@ -224,6 +241,23 @@ impl ModeObserver {
         let s = (c * sol.p * c.transpose())[(0, 0)] + meas_var;
         let m = sol.p * c.transpose() / s;
         Ok(Vector3::new(m[0], m[1], 0.0))
+    }
+
+    /// The Kalman gain on all three states for process noise covariance `qw` (per sample, state
+    /// units²) and measurement variance `meas_var`.
+    pub fn kalman3(
+        phi: &Matrix3<f64>,
+        qw: &Matrix3<f64>,
+        meas_var: f64,
+        scales: &Vector3<f64>,
+    ) -> Result<Vector3<f64>, linalg::LinalgError> {
+        let c = SMatrix::<f64, 1, 3>::new(1.0, 0.0, 0.0);
+        let rv = SMatrix::<f64, 1, 1>::new(meas_var);
+        let sx = scales.map(|v| 1.0 / v);
+        let su = SMatrix::<f64, 1, 1>::new(1.0 / scales[0]);
+        let sol = linalg::dare_scaled(&phi.transpose(), &c.transpose(), qw, &rv, &sx, &su)?;
+        let s = (c * sol.p * c.transpose())[(0, 0)] + meas_var;
+        Ok(sol.p * c.transpose() / s)
     }
 
     /// The extended-state gain placing all three error poles at `z_pole`: Ackermann on the
@@ -361,6 +395,18 @@ impl Estimator {
                 }
                 Inner::Model { obs, has_d: false }
             }
+            EstimatorKind::KalmanDisturbance {
+                force_noise_rms_n,
+                drift_n_per_sqrt_s,
+            } => {
+                let obs = kalman_disturbance_observers(
+                    design,
+                    &p,
+                    force_noise_rms_n,
+                    drift_n_per_sqrt_s,
+                )?;
+                Inner::Model { obs, has_d: true }
+            }
             EstimatorKind::Disturbance { bandwidth_hz } => {
                 let modes = design_modes(design, p.h_design_m);
                 let z = libm::exp(-2.0 * core::f64::consts::PI * bandwidth_hz * ts);
@@ -481,4 +527,39 @@ impl Estimator {
         };
         self.last
     }
+}
+
+/// Mode measurement variances of `(x, θ)` for encoder step `q` (m): `q²/24` and
+/// `2·(q²/12)/L_b²` (m², rad²).
+fn mode_meas_var(q: f64, lb_m: f64) -> [f64; 2] {
+    [q * q / 24.0, 2.0 * q * q / 12.0 / (lb_m * lb_m)]
+}
+
+/// The two observers of [`EstimatorKind::KalmanDisturbance`].
+fn kalman_disturbance_observers(
+    design: &PlantParams,
+    p: &EstimatorParams,
+    force_noise_rms_n: f64,
+    drift_n_per_sqrt_s: f64,
+) -> Result<[ModeObserver; 2], ParamError> {
+    let modes = design_modes(design, p.h_design_m);
+    let l = 0.5 * design.lb_m;
+    let q = p.resolution_m;
+    let meas_var = mode_meas_var(q, design.lb_m);
+    // Independent motor forces F1, F2 map to F1 + F2 (N) and ℓ(F2 − F1) (N·m).
+    let mode_gain2 = [2.0, 2.0 * l * l];
+    let s2 = force_noise_rms_n * force_noise_rms_n;
+    let w2 = drift_n_per_sqrt_s * drift_n_per_sqrt_s * p.ts_s;
+    let qy = [q, q / design.lb_m];
+    let mut obs = [ModeObserver::new(Matrix3::zeros(), Vector3::zeros(), Vector3::zeros()); 2];
+    for j in 0..2 {
+        let (phi, gamma) = mode_model(&modes[j], p.ts_s)?;
+        let mut qw = gamma * gamma.transpose() * (s2 * mode_gain2[j]);
+        qw[(2, 2)] += w2 * mode_gain2[j];
+        let sc = mode_scales(&modes[j], qy[j], p.ts_s);
+        let gain = ModeObserver::kalman3(&phi, &qw, meas_var[j], &sc)
+            .map_err(|e| ParamError::new("drift_n_per_sqrt_s", drift_n_per_sqrt_s, e.reason()))?;
+        obs[j] = ModeObserver::new(phi, gamma, gain);
+    }
+    Ok(obs)
 }

@@ -8,6 +8,7 @@
 pub mod arscr;
 pub mod ccc;
 pub mod guard;
+pub mod lqg;
 pub mod master_slave;
 pub mod observed;
 pub mod pd;
@@ -16,6 +17,7 @@ pub mod projection;
 pub use arscr::{Arscr, ArscrParams};
 pub use ccc::{Ccc, CccGains};
 pub use guard::{GuardParams, MeasurementGuard};
+pub use lqg::{Lqg, LqgParams};
 pub use master_slave::MasterSlave;
 pub use observed::{Observed, ObservedParams};
 pub use pd::{Pd, PdGains};
@@ -116,7 +118,7 @@ pub fn measurement_is_finite(m: &Measurement) -> bool {
         && m.hd_mps.is_finite()
 }
 
-/// Any of the five controllers, without allocation (`Box<dyn Controller>` needs `alloc`).
+/// Any of the six controllers, without allocation (`Box<dyn Controller>` needs `alloc`).
 /// The variants differ in size (ARSCR carries its estimate and bounds); boxing them would need
 /// `alloc`, so the size difference is accepted.
 #[allow(clippy::large_enum_variant)]
@@ -130,6 +132,8 @@ pub enum AnyController {
     MasterSlave(MasterSlave),
     /// ARSCR, or RSCR when its adaptation is off.
     Arscr(Arscr),
+    /// LQG with feedforward (not from the paper).
+    Lqg(Lqg),
 }
 
 impl AnyController {
@@ -139,6 +143,7 @@ impl AnyController {
             Self::Ccc(c) => c,
             Self::MasterSlave(c) => c,
             Self::Arscr(c) => c,
+            Self::Lqg(c) => c,
         }
     }
 
@@ -148,6 +153,7 @@ impl AnyController {
             Self::Ccc(c) => c,
             Self::MasterSlave(c) => c,
             Self::Arscr(c) => c,
+            Self::Lqg(c) => c,
         }
     }
 }
@@ -180,6 +186,11 @@ impl From<Ccc> for AnyController {
 impl From<MasterSlave> for AnyController {
     fn from(c: MasterSlave) -> Self {
         Self::MasterSlave(c)
+    }
+}
+impl From<Lqg> for AnyController {
+    fn from(c: Lqg) -> Self {
+        Self::Lqg(c)
     }
 }
 impl From<Arscr> for AnyController {

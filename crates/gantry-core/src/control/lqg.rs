@@ -1,0 +1,343 @@
+//! LQG (H2-optimal) regulator with feedforward on the common and differential modes.
+//! **Not from the paper**: a modern model-based baseline (issue 17).
+//!
+//! Per mode `j` (`x`, then `θ`) of the design model `J·ÿ + b·ẏ + k·y = v − c + d`
+//! (`crate::estimator` module docs):
+//!
+//! - **estimator**: the steady-state Kalman filter of
+//!   [`EstimatorKind::KalmanDisturbance`] on `(y, ẏ, d)`, fed with the force that acted over the
+//!   last interval (the command of one or two samples ago, depending on the delay);
+//! - **regulator**: LQR on `z = (e_y, e_ẏ, v_fb,prev)` with the one-sample delay in its model
+//!   (`z_{k+1} = [[Φ₂, Γ₂], [0, 0]]·z_k + [0, 0, 1]ᵀ·v_fb,k`; without the delay the last column
+//!   moves into the input), cost `Σ (e_y/e_ref)² + (v_fb/v_ref)²` with `v_ref/e_ref = J·ω_c²`,
+//!   `ω_c = 2π·f_c`: on a double integrator the continuous optimum is the Butterworth pair at
+//!   `ω_c` (`s² + √2·ω_c·s + ω_c²`), so `f_c` ([`LqgParams::bandwidth_hz`]) is the loop's
+//!   bandwidth in Hz;
+//! - **disturbance cancellation** `−d̂` (integral action: a constant force leaves no error);
+//! - **feedforward** on the reference at the time the command acts:
+//!   `v_ff = M(h)·(ẍ_d, 0) + P⁻ᵀBP⁻¹·(ẋ_d, 0) + P⁻ᵀ(A ⊙ S(P⁻¹(ẋ_d, 0)))` (mass, viscous,
+//!   Coulomb with the design model's smooth sign).
+//!
+//! The command is `v = v_ff − K·z − d̂`, `u = Pᵀv`, limited. Both Riccati equations are solved at
+//! configure time in the core ([`crate::linalg::dare`], bounded doubling, no allocation), so the
+//! C/embedded front ends can re-tune on the target; `update()` is a few 3×3 products.
+
+use nalgebra::{Matrix3, SMatrix, Vector2, Vector3};
+
+use super::guard::{GuardParams, MeasurementGuard};
+use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
+use crate::design::{mass_matrix, motor_forces_from_v, p_inv, v_from_motor_forces, Xi};
+use crate::error::ParamError;
+use crate::estimator::{
+    design_modes, mode_model, Estimator, EstimatorKind, EstimatorParams, ModeParams,
+};
+use crate::linalg;
+use crate::model::smooth_sign;
+use crate::params::{positive, ForceLimits, PlantParams};
+use crate::trajectory::RefSample;
+
+/// Tuning of the [`Lqg`] controller (physical weights).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LqgParams {
+    /// The controller's design model (what it knows of the plant). Default: Table 2
+    /// ([`PlantParams::paper`]).
+    pub design: PlantParams,
+    /// Sample period `Ts`, s. Default 5e-4. Range: > 0.
+    pub ts_s: f64,
+    /// Regulator bandwidth `f_c` of the common and differential modes, Hz (the Butterworth
+    /// pole radius of the LQR cost, see the module docs). Default (40, 40). Range: > 0 and
+    /// `< 1/(2π·ts_s)`.
+    pub bandwidth_hz: [f64; 2],
+    /// Process noise of the Kalman filter: RMS white force per motor, N. Default 20.
+    pub force_noise_rms_n: f64,
+    /// Drift of the lumped disturbance per motor, N/√s (Kalman random walk). Default 2e4.
+    pub drift_n_per_sqrt_s: f64,
+    /// Encoder resolution, m (measurement noise `LSB²/12`). Default 1e-6.
+    pub resolution_m: f64,
+    /// End-effector offset at which the mode inertias are taken, m. Default 0.1.
+    pub h_design_m: f64,
+    /// The plant applies each command one sample late; the delay is then in the regulator's
+    /// and the estimator's models. Default true.
+    pub delay: bool,
+    /// Apply the feedforward `v_ff`. Default true.
+    pub feedforward: bool,
+}
+
+impl Default for LqgParams {
+    fn default() -> Self {
+        Self::bench()
+    }
+}
+
+impl LqgParams {
+    /// The preset used on the simulated bench (see `docs/ASSUMPTIONS.md`).
+    pub const fn bench() -> Self {
+        Self {
+            design: PlantParams::paper(),
+            ts_s: 5e-4,
+            bandwidth_hz: [40.0, 40.0],
+            force_noise_rms_n: 20.0,
+            drift_n_per_sqrt_s: 2e4,
+            resolution_m: 1e-6,
+            h_design_m: 0.1,
+            delay: true,
+            feedforward: true,
+        }
+    }
+
+    /// Checks every field; the error names the field and its value.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.design.validate()?;
+        positive("ts_s", self.ts_s)?;
+        let nyq = 1.0 / (2.0 * core::f64::consts::PI * self.ts_s);
+        for (i, f) in self.bandwidth_hz.iter().enumerate() {
+            let field = ["bandwidth_hz[0]", "bandwidth_hz[1]"][i];
+            positive(field, *f)?;
+            if *f >= nyq {
+                return Err(ParamError::new(field, *f, "must be < 1/(2π·ts_s)"));
+            }
+        }
+        self.estimator_params().validate()
+    }
+
+    fn estimator_params(&self) -> EstimatorParams {
+        EstimatorParams {
+            kind: EstimatorKind::KalmanDisturbance {
+                force_noise_rms_n: self.force_noise_rms_n,
+                drift_n_per_sqrt_s: self.drift_n_per_sqrt_s,
+            },
+            ts_s: self.ts_s,
+            resolution_m: self.resolution_m,
+            h_design_m: self.h_design_m,
+            coulomb_in_model: true,
+        }
+    }
+}
+
+/// The regulator of one mode: model, gain and closed loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeRegulator {
+    /// Augmented model `A` on `(e_y, e_ẏ, v_fb,prev)`.
+    pub a: Matrix3<f64>,
+    /// Augmented input `B`.
+    pub b: Vector3<f64>,
+    /// LQR gain `K` (`v_fb = −K·z`), in (N/m, N·s/m, 1) or (N·m/rad, N·m·s/rad, 1).
+    pub k: SMatrix<f64, 1, 3>,
+    /// Relative residual of the regulator's DARE.
+    pub dare_residual: f64,
+}
+
+impl ModeRegulator {
+    /// The closed-loop transition `A − B·K`.
+    pub fn closed_loop(&self) -> Matrix3<f64> {
+        self.a - self.b * self.k
+    }
+}
+
+fn regulator(
+    mp: &ModeParams,
+    ts_s: f64,
+    bandwidth_hz: f64,
+    e_ref: f64,
+    delay: bool,
+    field: &'static str,
+) -> Result<ModeRegulator, ParamError> {
+    let (phi, gamma) = mode_model(mp, ts_s)?;
+    let mut a = Matrix3::zeros();
+    a.fixed_view_mut::<2, 2>(0, 0)
+        .copy_from(&phi.fixed_view::<2, 2>(0, 0));
+    let g2 = Vector2::new(gamma[0], gamma[1]);
+    let mut b = Vector3::zeros();
+    if delay {
+        a[(0, 2)] = g2[0];
+        a[(1, 2)] = g2[1];
+        b[2] = 1.0;
+    } else {
+        b[0] = g2[0];
+        b[1] = g2[1];
+        b[2] = 1.0;
+    }
+    let w = 2.0 * core::f64::consts::PI * bandwidth_hz;
+    let v_ref = mp.inertia * w * w * e_ref;
+    let q = Matrix3::from_diagonal(&Vector3::new(1.0 / (e_ref * e_ref), 0.0, 0.0));
+    let r = SMatrix::<f64, 1, 1>::new(1.0 / (v_ref * v_ref));
+    let sx = Vector3::new(e_ref, e_ref * w, v_ref);
+    let su = SMatrix::<f64, 1, 1>::new(v_ref);
+    let sol = linalg::dare_scaled(&a, &b, &q, &r, &sx, &su)
+        .map_err(|e| ParamError::new(field, bandwidth_hz, e.reason()))?;
+    let k = linalg::lqr_gain(&a, &b, &r, &sol.p)
+        .map_err(|e| ParamError::new(field, bandwidth_hz, e.reason()))?;
+    Ok(ModeRegulator {
+        a,
+        b,
+        k,
+        dare_residual: sol.residual,
+    })
+}
+
+/// The LQG controller (module docs). Not from the paper.
+#[derive(Clone, Copy, Debug)]
+pub struct Lqg {
+    p: LqgParams,
+    limits: ForceLimits,
+    guard: MeasurementGuard,
+    est: Estimator,
+    reg: [ModeRegulator; 2],
+    xi: Xi,
+    /// Motor forces sent at `t_{k−1}` and `t_{k−2}`, N.
+    sent: [[f64; 2]; 2],
+    /// Feedback part `v_fb` (mode units) of the last command as sent (after limiting).
+    fb_prev: [f64; 2],
+    sig: Signals,
+}
+
+impl Lqg {
+    /// Designs the controller: both DAREs per mode, gains stored.
+    pub fn new(p: LqgParams, limits: ForceLimits) -> Result<Self, ParamError> {
+        p.validate()?;
+        limits.validate()?;
+        let est = Estimator::new(&p.design, p.estimator_params())?;
+        let modes = design_modes(&p.design, p.h_design_m);
+        let q = p.resolution_m;
+        let reg = [
+            regulator(
+                &modes[0],
+                p.ts_s,
+                p.bandwidth_hz[0],
+                q,
+                p.delay,
+                "bandwidth_hz[0]",
+            )?,
+            regulator(
+                &modes[1],
+                p.ts_s,
+                p.bandwidth_hz[1],
+                q / p.design.lb_m,
+                p.delay,
+                "bandwidth_hz[1]",
+            )?,
+        ];
+        Ok(Self {
+            p,
+            limits,
+            guard: MeasurementGuard::default(),
+            est,
+            reg,
+            xi: Xi::from_row_slice(&p.design.xi()),
+            sent: [[0.0; 2]; 2],
+            fb_prev: [0.0; 2],
+            sig: Signals::default(),
+        })
+    }
+
+    /// The same controller with other measurement-guard thresholds.
+    pub fn with_guard(mut self, g: GuardParams) -> Result<Self, ParamError> {
+        self.guard = MeasurementGuard::new(g)?;
+        Ok(self)
+    }
+
+    /// The tuning in use.
+    pub fn params(&self) -> &LqgParams {
+        &self.p
+    }
+
+    /// The regulators of the common and differential modes.
+    pub fn regulators(&self) -> &[ModeRegulator; 2] {
+        &self.reg
+    }
+
+    /// The estimator (its mode observers hold the Kalman gains).
+    pub fn estimator(&self) -> &Estimator {
+        &self.est
+    }
+
+    /// Feedforward mode forces `(v_x, v_θ)` (N, N·m) for the reference `r` at offset `h_m`.
+    pub fn feedforward(&self, r: &RefSample, h_m: f64) -> Vector2<f64> {
+        let d = &self.p.design;
+        let m = mass_matrix(&self.xi, d.lb_m, h_m);
+        let pinv = p_inv(d.lb_m);
+        let y2 = Vector2::new(r.vel_mps, 0.0);
+        let vm = pinv * y2;
+        let b = nalgebra::Matrix2::new(d.viscous_n_s_per_m[0], 0.0, 0.0, d.viscous_n_s_per_m[1]);
+        let coul = Vector2::new(
+            d.coulomb_n[0] * smooth_sign(vm[0], d.friction_width_mps),
+            d.coulomb_n[1] * smooth_sign(vm[1], d.friction_width_mps),
+        );
+        m * Vector2::new(r.acc_mps2, 0.0) + pinv.transpose() * (b * vm + coul)
+    }
+}
+
+impl Controller for Lqg {
+    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        if !self.guard.check(t_s, m, r) {
+            let u = self.guard.fallback();
+            self.sig = rejected_signals(u);
+            self.sent = [u, self.sent[0]];
+            self.fb_prev = [0.0; 2];
+            return Command { u_n: u };
+        }
+        let applied = if self.p.delay {
+            self.sent[1]
+        } else {
+            self.sent[0]
+        };
+        self.est.step(m.x_m, applied);
+        let Some(obs) = self.est.mode_observers() else {
+            // Unreachable by construction (the estimator is model-based); stop safely.
+            return Command { u_n: [0.0; 2] };
+        };
+        let s = [obs[0].state(), obs[1].state()];
+        // The reference when the command acts (one sample later with the delay).
+        let ts = self.p.ts_s;
+        let r_act = if self.p.delay {
+            RefSample {
+                pos_m: r.pos_m + r.vel_mps * ts + 0.5 * r.acc_mps2 * ts * ts,
+                vel_mps: r.vel_mps + r.acc_mps2 * ts,
+                acc_mps2: r.acc_mps2,
+            }
+        } else {
+            *r
+        };
+        let ff = if self.p.feedforward {
+            self.feedforward(&r_act, m.h_m)
+        } else {
+            Vector2::zeros()
+        };
+        let yd = [(r.pos_m, r.vel_mps), (0.0, 0.0)];
+        let mut fb = [0.0; 2];
+        let mut v = Vector2::zeros();
+        for j in 0..2 {
+            let z = Vector3::new(s[j][0] - yd[j].0, s[j][1] - yd[j].1, self.fb_prev[j]);
+            fb[j] = -(self.reg[j].k * z)[(0, 0)];
+            v[j] = ff[j] + fb[j] - s[j][2];
+        }
+        let u_unsat = motor_forces_from_v(self.p.design.lb_m, v);
+        self.sig = tracking_signals(m, r, u_unsat);
+        let u = limit(&self.limits, u_unsat);
+        // What the regulator's delay state must hold: the feedback part actually sent.
+        let v_sent = v_from_motor_forces(self.p.design.lb_m, u);
+        for j in 0..2 {
+            let f = v_sent[j] - ff[j] + s[j][2];
+            self.fb_prev[j] = if f.is_finite() { f } else { 0.0 };
+        }
+        self.sent = [u, self.sent[0]];
+        self.guard.record_command(u);
+        Command { u_n: u }
+    }
+
+    fn reset(&mut self) {
+        self.guard.reset();
+        self.est.reset();
+        self.sent = [[0.0; 2]; 2];
+        self.fb_prev = [0.0; 2];
+        self.sig = Signals::default();
+    }
+
+    fn signals(&self) -> Signals {
+        self.sig
+    }
+
+    fn name(&self) -> &'static str {
+        "LQG"
+    }
+}
