@@ -10,8 +10,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use gantry_core::control::{
     Arscr, ArscrParams, Ccc, CccGains, Controller, MasterSlave, Measurement, Pd, PdGains,
 };
+use gantry_core::control::{Lqg, LqgParams, Observed, ObservedParams};
+use gantry_core::estimator::{Estimator, EstimatorKind, EstimatorParams};
 use gantry_core::trajectory::{RefSample, Trajectory};
-use gantry_core::ForceLimits;
+use gantry_core::{ForceLimits, PlantParams};
 
 /// 4096 precomputed samples of S1 with a small tracking error, so the benchmark measures the
 /// controller and not the reference's `sin`/`exp`.
@@ -66,6 +68,34 @@ fn controllers(c: &mut Criterion) {
         "ARSCR",
         &mut Arscr::new(ArscrParams::bench(), lim).unwrap(),
     );
+    bench_one(c, "LQG", &mut Lqg::new(LqgParams::bench(), lim).unwrap());
+    for (name, kind) in [
+        (
+            "ARSCR+Kalman",
+            EstimatorKind::Kalman {
+                force_noise_rms_n: 20.0,
+            },
+        ),
+        (
+            "ARSCR+DOB",
+            EstimatorKind::Disturbance { bandwidth_hz: 40.0 },
+        ),
+    ] {
+        let est = Estimator::new(
+            &PlantParams::paper(),
+            EstimatorParams {
+                kind,
+                ..EstimatorParams::default()
+            },
+        )
+        .unwrap();
+        let inner = Arscr::new(ArscrParams::bench(), lim).unwrap();
+        let p = ObservedParams {
+            delay: true,
+            compensate: true,
+        };
+        bench_one(c, name, &mut Observed::new(inner, est, lim, p).unwrap());
+    }
 }
 
 criterion_group!(benches, controllers);

@@ -327,6 +327,8 @@ impl ModeObserver {
     }
 }
 
+// Boxing the larger variant would need `alloc`; the size difference is accepted.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Inner {
     Diff {

@@ -3,6 +3,9 @@
 //! documented bandwidth, the quantization-only error bound, and finite limited output on any
 //! input.
 
+// Index loops over the two modes and motors read better than zips here.
+#![allow(clippy::needless_range_loop)]
+
 use gantry_core::control::{
     Arscr, ArscrParams, Controller, Lqg, LqgParams, Measurement, Observed, ObservedParams,
 };
