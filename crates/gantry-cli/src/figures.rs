@@ -23,6 +23,7 @@ pub fn controller_color(k: ControllerKind) -> RGBColor {
         ControllerKind::Rscr => RGBColor(44, 160, 44),
         ControllerKind::Arscr => RGBColor(214, 39, 40),
         ControllerKind::OpenLoop => RGBColor(140, 86, 75),
+        ControllerKind::Lqg => RGBColor(23, 190, 207),
     }
 }
 

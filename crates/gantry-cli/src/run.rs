@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use gantry_core::control::{Arscr, Ccc, Controller, MasterSlave, Pd};
+use gantry_core::control::{Arscr, Ccc, Controller, Lqg, MasterSlave, Pd};
 use gantry_sim::{run_closed_loop, run_open_loop, SimError, SimLog};
 
 use crate::metrics::RunMetrics;
@@ -37,13 +37,18 @@ pub fn build_controller(
 ) -> Result<Option<Box<dyn Controller + Send>>, gantry_core::ParamError> {
     let lim = sc.sim.limits;
     let guard = sc.guard.unwrap_or_default();
-    Ok(Some(match spec {
+    let c: Box<dyn Controller + Send> = match spec {
         ControllerSpec::Pd(g) => Box::new(Pd::new(*g, lim)?.with_guard(guard)?),
         ControllerSpec::Ccc(g) => Box::new(Ccc::new(*g, lim)?.with_guard(guard)?),
         ControllerSpec::MasterSlave(g) => Box::new(MasterSlave::new(*g, lim)?.with_guard(guard)?),
         ControllerSpec::Rscr(p) => Box::new(Arscr::rscr(*p, lim)?.with_guard(guard)?),
         ControllerSpec::Arscr(p) => Box::new(Arscr::new(*p, lim)?.with_guard(guard)?),
+        ControllerSpec::Lqg(p) => Box::new(Lqg::new(*p, lim)?.with_guard(guard)?),
         ControllerSpec::OpenLoop(_) => return Ok(None),
+    };
+    Ok(Some(match &sc.estimator {
+        Some(e) => crate::scenario::estimation::observe(c, e, &sc.sim.plant, lim)?,
+        None => c,
     }))
 }
 

@@ -7,12 +7,13 @@
 //! of its table when the value came from a default), the field and the value, and suggest the
 //! closest key for a misspelling.
 
+pub mod estimation;
 pub mod schema;
 
 use std::fmt::Display;
 use std::path::{Path, PathBuf};
 
-use gantry_core::control::{ArscrParams, CccGains, GuardParams, PdGains};
+use gantry_core::control::{ArscrParams, CccGains, GuardParams, LqgParams, PdGains};
 use gantry_core::params::{ForceLimits, PlantParams};
 use gantry_core::trajectory::{PointToPoint, RampedSine, Trajectory};
 use gantry_sim::{
@@ -44,6 +45,8 @@ pub enum ControllerSpec {
     Arscr(ArscrParams),
     /// Open-loop forces.
     OpenLoop(OpenLoop),
+    /// LQG with feedforward (not from the paper).
+    Lqg(LqgParams),
 }
 
 impl ControllerSpec {
@@ -56,6 +59,7 @@ impl ControllerSpec {
             Self::Rscr(_) => ControllerKind::Rscr,
             Self::Arscr(_) => ControllerKind::Arscr,
             Self::OpenLoop(_) => ControllerKind::OpenLoop,
+            Self::Lqg(_) => ControllerKind::Lqg,
         }
     }
 
@@ -67,6 +71,7 @@ impl ControllerSpec {
             format!("({})", s.join(", "))
         };
         match self {
+            Self::Lqg(p) => estimation::lqg_rows(p),
             Self::Pd(g) | Self::MasterSlave(g) => vec![
                 ("kP (N/m)".into(), a2(g.kp_n_per_m)),
                 ("kD (N·s/m)".into(), a2(g.kd_n_s_per_m)),
@@ -172,6 +177,8 @@ pub struct Scenario {
     /// Thresholds of the controller's measurement guard (`[controller.guard]` over
     /// `GuardParams::default()`); `None` for open loop, which has no guard.
     pub guard: Option<GuardParams>,
+    /// The estimator in front of the controller (`[estimator]`), if any.
+    pub estimator: Option<estimation::EstimatorSpec>,
     /// Short name of the reference, e.g. `"S1"`.
     pub reference_label: String,
     /// Steady-state window of the metrics, s.
@@ -189,6 +196,9 @@ impl Scenario {
         let mut rows = self.controller.gain_rows();
         if let Some(g) = &self.guard {
             rows.extend(guard_rows(g));
+        }
+        if let Some(e) = &self.estimator {
+            rows.extend(estimation::estimator_rows(e));
         }
         rows
     }
@@ -707,6 +717,7 @@ fn resolve_controller(
             ControllerKind::Rscr => c.rscr.is_some(),
             ControllerKind::Arscr => c.arscr.is_some(),
             ControllerKind::OpenLoop => c.open_loop.is_some(),
+            ControllerKind::Lqg => c.lqg.is_some(),
         };
         if present && other != kind {
             notes.push(format!(
@@ -779,6 +790,9 @@ fn resolve_controller(
         Ok(())
     };
     Ok(match kind {
+        ControllerKind::Lqg => {
+            ControllerSpec::Lqg(estimation::resolve_lqg(&c.lqg, plant, ts_s, None)?)
+        }
         ControllerKind::Pd => ControllerSpec::Pd(pd_gains(&c.pd, "controller.pd")?),
         ControllerKind::MasterSlave => {
             ControllerSpec::MasterSlave(pd_gains(&c.master_slave, "controller.master_slave")?)
@@ -1049,7 +1063,26 @@ pub fn resolve(
         duration_s,
         &mut notes,
     )?;
+    let controller =
+        estimation::with_bench_delay(controller, &f.controller.lqg, sim.computation_delay)?;
     let guard = resolve_guard(&f.controller, controller.kind(), &mut notes)?;
+    let estimator = estimation::resolve_estimator(
+        &f.estimator,
+        &plant,
+        ts_s,
+        sim.computation_delay,
+        sim.sensors.resolution_m,
+    )?;
+    let estimator = match controller.kind() {
+        ControllerKind::Lqg | ControllerKind::OpenLoop if estimator.is_some() => {
+            notes.push(format!(
+                "[estimator] is not used: controller.kind = \"{}\" (LQG has its own)",
+                controller.kind().key()
+            ));
+            None
+        }
+        _ => estimator,
+    };
 
     let default_window = (0.5 * duration_s, duration_s);
     let steady_window_s = match f.output.steady_window_s {
@@ -1117,6 +1150,7 @@ pub fn resolve(
             sim,
             controller,
             guard,
+            estimator,
             reference_label,
             steady_window_s,
             output,

@@ -49,6 +49,8 @@ pub struct ScenarioFile {
     /// What to compute and write.
     #[serde(default)]
     pub output: OutputToml,
+    /// Velocity/disturbance estimator in front of the controller.
+    pub estimator: Option<super::estimation::EstimatorToml>,
 }
 
 /// Plant presets.
@@ -158,17 +160,20 @@ pub enum ControllerKind {
     Arscr,
     /// No controller: given force profiles (identification experiments).
     OpenLoop,
+    /// LQG with feedforward (not from the paper; `[controller.lqg]`).
+    Lqg,
 }
 
 impl ControllerKind {
     /// All kinds, in table order.
-    pub const ALL: [Self; 6] = [
+    pub const ALL: [Self; 7] = [
         Self::Pd,
         Self::Ccc,
         Self::MasterSlave,
         Self::Rscr,
         Self::Arscr,
         Self::OpenLoop,
+        Self::Lqg,
     ];
 
     /// The key used in the file (`"master_slave"`).
@@ -180,6 +185,7 @@ impl ControllerKind {
             Self::Rscr => "rscr",
             Self::Arscr => "arscr",
             Self::OpenLoop => "open_loop",
+            Self::Lqg => "lqg",
         }
     }
 
@@ -192,6 +198,7 @@ impl ControllerKind {
             Self::Rscr => "RSCR",
             Self::Arscr => "ARSCR",
             Self::OpenLoop => "Open loop",
+            Self::Lqg => "LQG",
         }
     }
 }
@@ -228,6 +235,8 @@ pub struct ControllerToml {
     pub arscr: Option<ArscrToml>,
     /// `[controller.open_loop]`.
     pub open_loop: Option<OpenLoopToml>,
+    /// `[controller.lqg]`.
+    pub lqg: Option<super::estimation::LqgToml>,
     /// `[controller.guard]`: measurement plausibility guard of the selected controller
     /// (not used by `open_loop`).
     pub guard: Option<GuardToml>,
