@@ -193,7 +193,7 @@ pub fn mode_model(mp: &ModeParams, ts_s: f64) -> Result<(Matrix3<f64>, Vector3<f
 /// Typical sizes of the states `(y, ẏ, d)` of a mode with encoder step `q_y` (m or rad): one
 /// count, one count per sample, the force that moves one count in one sample. Used to scale
 /// the configure-time computations.
-fn mode_scales(mp: &ModeParams, q_y: f64, ts_s: f64) -> Vector3<f64> {
+pub(crate) fn mode_scales(mp: &ModeParams, q_y: f64, ts_s: f64) -> Vector3<f64> {
     Vector3::new(q_y, q_y / ts_s, mp.inertia * q_y / (ts_s * ts_s))
 }
 
@@ -274,6 +274,11 @@ impl ModeObserver {
         let l_s = place_observer_real(&phi_s, &c_s, z_pole)?;
         let phi_s_inv = phi_s.try_inverse().ok_or(linalg::LinalgError::Singular)?;
         Ok(s * (phi_s_inv * l_s))
+    }
+
+    /// The observer's model `(Φ, Γ)` on `(y, ẏ, d)`.
+    pub fn model(&self) -> (Matrix3<f64>, Vector3<f64>) {
+        (self.phi, self.gamma)
     }
 
     /// The correction gain `M`.

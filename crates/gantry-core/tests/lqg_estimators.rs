@@ -581,3 +581,54 @@ fn bad_tuning_names_the_field() {
     .unwrap_err();
     assert_eq!(e.field, "force_noise_rms_n");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Robustness over the parameter box
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn nominal_mode_closed_loop_is_the_designed_one_and_stable() {
+    let c = Lqg::new(LqgParams::bench(), ForceLimits::default()).unwrap();
+    let modes = design_modes(&PlantParams::paper(), 0.1);
+    for j in 0..2 {
+        let cl = c.mode_closed_loop(j, &modes[j]).unwrap();
+        let eig = cl.complex_eigenvalues();
+        let rho = eig.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        assert!(rho < 1.0, "mode {j}: ρ = {rho}");
+        // Separation: the regulator's poles are among the loop's.
+        for z in c.regulators()[j].closed_loop().complex_eigenvalues().iter() {
+            let d = eig
+                .iter()
+                .map(|e| (e - z).norm())
+                .fold(f64::INFINITY, f64::min);
+            // Poles at 0 are multiple (the delay and the estimator's dead-beat parts), and a
+            // multiple eigenvalue moves by ε^(1/m) under rounding ε: a looser test there.
+            let tol = if z.norm() < 1e-3 { 1e-4 } else { 1e-6 };
+            assert!(
+                d < tol,
+                "mode {j}: regulator pole {z} missing (nearest {d:e})"
+            );
+        }
+    }
+}
+
+#[test]
+fn lqg_is_robust_over_arscrs_parameter_box_but_not_over_any_box() {
+    let c = Lqg::new(LqgParams::bench(), ForceLimits::default()).unwrap();
+    let p = ArscrParams::bench();
+    c.check_robust(&p.xi_min, &p.xi_max).unwrap();
+    // A plant with a tenth of the design's masses is outside what a 40 Hz loop with one
+    // sample of delay tolerates: the check must say so.
+    let mut lo = p.xi_min;
+    for m in lo.iter_mut().take(4) {
+        *m *= 0.1;
+    }
+    let mut hi = lo;
+    for i in 4..9 {
+        hi[i] = p.xi_max[i];
+    }
+    for m in 0..4 {
+        hi[m] = lo[m];
+    }
+    assert!(c.check_robust(&lo, &hi).is_err());
+}

@@ -251,6 +251,103 @@ impl Lqg {
         &self.est
     }
 
+    /// The linear closed loop of mode `j` (0: `x`, 1: `θ`) when the plant's mode is `truth`
+    /// instead of the design's: plant `(y, ẏ)`, the estimator, the regulator and the delay,
+    /// without saturation, friction or feedforward (they do not enter the error dynamics of a
+    /// linear mode). State `(y, ẏ, x̂_{k−1}, f_{k−1}, u_{k−1}, v_fb,k−1)`, scaled to counts and
+    /// to the force that moves one count per sample. Its spectral radius decides stability.
+    pub fn mode_closed_loop(
+        &self,
+        j: usize,
+        truth: &ModeParams,
+    ) -> Result<SMatrix<f64, 8, 8>, ParamError> {
+        let j = j.min(1);
+        let (phi_p, gamma_p) = mode_model(truth, self.p.ts_s)?;
+        let Some(obs) = self.est.mode_observers() else {
+            return Err(ParamError::new(
+                "mode",
+                j as f64,
+                "no model-based estimator",
+            ));
+        };
+        let (phi, gamma) = obs[j].model();
+        let m = obs[j].gain();
+        let k = self.reg[j].k;
+        let delay = self.p.delay;
+        let modes = design_modes(&self.p.design, self.p.h_design_m);
+        let q = if j == 0 {
+            self.p.resolution_m
+        } else {
+            self.p.resolution_m / self.p.design.lb_m
+        };
+        let ts = self.p.ts_s;
+        let f_unit = modes[j].inertia * q / (ts * ts);
+        let units = [q, q / ts, q, q / ts, f_unit, f_unit, f_unit, f_unit];
+        let step = |x: &[f64; 8]| -> [f64; 8] {
+            let s = Vector2::new(x[0], x[1]);
+            let xh_prev = Vector3::new(x[2], x[3], x[4]);
+            let (a_prev, u_prev, fb_prev) = (x[5], x[6], x[7]);
+            let pred = phi * xh_prev + gamma * a_prev;
+            let xh = pred + m * (s[0] - pred[0]);
+            let fb = -(k * Vector3::new(xh[0], xh[1], fb_prev))[(0, 0)];
+            let u = fb - xh[2];
+            let a = if delay { u_prev } else { u };
+            let s_next = phi_p * Vector3::new(s[0], s[1], 0.0) + gamma_p * a;
+            [s_next[0], s_next[1], xh[0], xh[1], xh[2], a, u, fb]
+        };
+        let mut cl = SMatrix::<f64, 8, 8>::zeros();
+        for c in 0..8 {
+            let mut e = [0.0; 8];
+            e[c] = units[c];
+            let col = step(&e);
+            for r in 0..8 {
+                cl[(r, c)] = col[r] / units[r];
+            }
+        }
+        Ok(cl)
+    }
+
+    /// Checks that the linear closed loop of both modes stays Schur-stable for every corner of
+    /// the box `ξ ∈ [xi_min, xi_max]` (Table 2 order: masses, viscous, Coulomb, kr; the Coulomb
+    /// entries do not enter the linear modes), each mode's inertia, damping and stiffness taken
+    /// from the corner at `h_design_m`. Returns the first corner that fails as an error naming
+    /// the parameter set (`value` is the corner's index, bit `i` set = `xi_max[i]`).
+    pub fn check_robust(&self, xi_min: &[f64; 9], xi_max: &[f64; 9]) -> Result<(), ParamError> {
+        for i in 0..9 {
+            if !(xi_min[i].is_finite() && xi_max[i].is_finite()) || xi_min[i] > xi_max[i] {
+                return Err(ParamError::new(
+                    "xi_min",
+                    xi_min[i],
+                    "must be finite and <= xi_max",
+                ));
+            }
+        }
+        // Coulomb (indices 6, 7) does not enter: 2⁷ corners.
+        let idx = [0usize, 1, 2, 3, 4, 5, 8];
+        for corner in 0u32..(1 << idx.len()) {
+            let mut xi = *xi_min;
+            for (b, &i) in idx.iter().enumerate() {
+                if corner & (1 << b) != 0 {
+                    xi[i] = xi_max[i];
+                }
+            }
+            let truth = self.p.design.with_xi(&xi);
+            truth.validate()?;
+            let modes = design_modes(&truth, self.p.h_design_m);
+            for (j, mode) in modes.iter().enumerate() {
+                let cl = self.mode_closed_loop(j, mode)?;
+                if !linalg::is_schur_stable(&cl) {
+                    return Err(ParamError::new(
+                        ["xi corner (x mode)", "xi corner (θ mode)"][j],
+                        f64::from(corner),
+                        "closed loop unstable at this corner of [xi_min, xi_max]",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Feedforward mode forces `(v_x, v_θ)` (N, N·m) for the reference `r` at offset `h_m`.
     pub fn feedforward(&self, r: &RefSample, h_m: f64) -> Vector2<f64> {
         let d = &self.p.design;
