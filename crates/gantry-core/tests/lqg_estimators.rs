@@ -623,12 +623,8 @@ fn lqg_is_robust_over_arscrs_parameter_box_but_not_over_any_box() {
     for m in lo.iter_mut().take(4) {
         *m *= 0.1;
     }
+    // Masses fixed at a tenth of ξmin, the other entries over ARSCR's ranges.
     let mut hi = lo;
-    for i in 4..9 {
-        hi[i] = p.xi_max[i];
-    }
-    for m in 0..4 {
-        hi[m] = lo[m];
-    }
+    hi[4..9].copy_from_slice(&p.xi_max[4..9]);
     assert!(c.check_robust(&lo, &hi).is_err());
 }
