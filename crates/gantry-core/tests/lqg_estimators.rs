@@ -628,3 +628,45 @@ fn lqg_is_robust_over_arscrs_parameter_box_but_not_over_any_box() {
     hi[4..9].copy_from_slice(&p.xi_max[4..9]);
     assert!(c.check_robust(&lo, &hi).is_err());
 }
+
+/// PD alone leaves `d/kP` under a constant force; with the DOB's estimate cancelled the error
+/// goes to zero (a flipped cancellation sign would double it instead).
+#[test]
+fn observed_pd_cancels_a_constant_force_on_the_design_model() {
+    use gantry_core::control::{Pd, PdGains};
+    let design = linear_design();
+    let lim = ForceLimits::default();
+    let d = [200.0, -100.0];
+    let run = |compensate: bool| {
+        let est = estimator(EstimatorKind::Disturbance { bandwidth_hz: 40.0 }, &design);
+        let mut c = Observed::new(
+            Pd::new(PdGains::paper(), lim).unwrap(),
+            est,
+            lim,
+            ObservedParams {
+                delay: true,
+                compensate,
+            },
+        )
+        .unwrap();
+        let mut plant = ModePlant::new(&design, true);
+        for k in 0..2000 {
+            let m = Measurement {
+                x_m: plant.motors(),
+                h_m: 0.1,
+                ..Default::default()
+            };
+            let u = c.update(k as f64 * TS, &m, &RefSample::default()).u_n;
+            plant.step(u, d);
+        }
+        plant.motors()
+    };
+    let plain = run(false);
+    let cancelled = run(true);
+    // Without cancellation: the decoupled modes settle where kP balances d (about 3e-4 m).
+    assert!(plain[0].abs() > 1e-4, "PD steady error {plain:?}");
+    assert!(
+        cancelled.iter().all(|x| x.abs() < 1e-8),
+        "with cancellation {cancelled:?} (without {plain:?})"
+    );
+}

@@ -73,6 +73,10 @@ fn observed_arscr_with_a_150_hz_dob_is_stable_and_tracks() {
     .unwrap();
     let log = run_closed_loop(&cfg, &mut c).unwrap();
     let m = Metrics::compute(&log, 4.0, 6.0).unwrap();
+    eprintln!(
+        "observed ARSCR: e_s RMS {:e} m, e_x RMS {:e} m",
+        m.e_s.rms, m.e_x.rms
+    );
     // Measured over 10–20 s: e_s RMS 1.9 µm, e_x RMS 1.7 µm.
     assert!(
         m.e_s.rms < 6e-6 && m.e_x.rms < 5e-6,
