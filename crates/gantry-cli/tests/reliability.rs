@@ -261,6 +261,14 @@ fn silently_wrong_runs_wrong_array_lengths_are_bad_input() {
             "[output]\nsteady_window_s = [1, 2, 3]\n",
             "output.steady_window_s",
         ),
+        (
+            "[controller]\nkind = \"lqg\"\n[controller.lqg]\nbandwidth_hz = [40, 40, 40]\n",
+            "controller.lqg.bandwidth_hz",
+        ),
+        (
+            "[truth.drive.ripple]\nphase_rad = [0, 1, 2]\n",
+            "truth.drive.ripple.phase_rad",
+        ),
     ] {
         let p = tmp.path().join("s.toml");
         fs::write(&p, text).unwrap();

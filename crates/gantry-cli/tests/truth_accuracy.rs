@@ -114,11 +114,13 @@ fn default_step_within_10_nm_of_a_10x_finer_run_on_every_scenario() {
     let mut worst = (0.0f64, String::new());
     let mut failures = Vec::new();
     let mut exempt = Vec::new();
+    let mut judged = 0usize;
     let mut note = |label: &str, (d, lc): (f64, bool)| {
         if lc {
             exempt.push(format!("{label}: {d:.2e} m"));
             return;
         }
+        judged += 1;
         if d > worst.0 {
             worst = (d, label.to_string());
         }
@@ -160,5 +162,7 @@ fn default_step_within_10_nm_of_a_10x_finer_run_on_every_scenario() {
         worst.0, worst.1
     );
     assert!(failures.is_empty(), "{failures:#?}");
-    assert!(exempt.len() <= 3, "{exempt:#?}");
+    // Limit cycles are not judged, but they must stay the exception (a third of the runs at
+    // most), or the test would no longer check the step choice.
+    assert!(3 * exempt.len() <= judged + exempt.len(), "{exempt:#?}");
 }

@@ -9,7 +9,9 @@ use serde::Deserialize;
 
 /// Deserializes an optional array of exactly `N` numbers: more or fewer is an error that names
 /// the expected and the actual length (serde's own `[f64; N]` silently drops extra elements).
-fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<Option<[f64; N]>, D::Error> {
+pub(crate) fn exact<'de, D: Deserializer<'de>, const N: usize>(
+    d: D,
+) -> Result<Option<[f64; N]>, D::Error> {
     struct Exact<const N: usize>;
     impl<'de, const N: usize> Visitor<'de> for Exact<N> {
         type Value = [f64; N];
@@ -80,6 +82,8 @@ pub struct ScenarioFile {
     /// Truth-plant effects (`super::truth`). Default: all off.
     #[serde(default)]
     pub truth: super::truth::TruthToml,
+    /// Velocity/disturbance estimator in front of the controller.
+    pub estimator: Option<super::estimation::EstimatorToml>,
 }
 
 /// Plant presets.
@@ -193,17 +197,20 @@ pub enum ControllerKind {
     Arscr,
     /// No controller: given force profiles (identification experiments).
     OpenLoop,
+    /// LQG with feedforward (not from the paper; `[controller.lqg]`).
+    Lqg,
 }
 
 impl ControllerKind {
     /// All kinds, in table order.
-    pub const ALL: [Self; 6] = [
+    pub const ALL: [Self; 7] = [
         Self::Pd,
         Self::Ccc,
         Self::MasterSlave,
         Self::Rscr,
         Self::Arscr,
         Self::OpenLoop,
+        Self::Lqg,
     ];
 
     /// The key used in the file (`"master_slave"`).
@@ -215,6 +222,7 @@ impl ControllerKind {
             Self::Rscr => "rscr",
             Self::Arscr => "arscr",
             Self::OpenLoop => "open_loop",
+            Self::Lqg => "lqg",
         }
     }
 
@@ -227,6 +235,7 @@ impl ControllerKind {
             Self::Rscr => "RSCR",
             Self::Arscr => "ARSCR",
             Self::OpenLoop => "Open loop",
+            Self::Lqg => "LQG",
         }
     }
 }
@@ -263,6 +272,8 @@ pub struct ControllerToml {
     pub arscr: Option<ArscrToml>,
     /// `[controller.open_loop]`.
     pub open_loop: Option<OpenLoopToml>,
+    /// `[controller.lqg]`.
+    pub lqg: Option<super::estimation::LqgToml>,
     /// `[controller.guard]`: measurement plausibility guard of the selected controller
     /// (not used by `open_loop`).
     pub guard: Option<GuardToml>,

@@ -127,6 +127,7 @@ pub struct PeriodicToml {
     /// Period, m.
     pub period_m: Option<f64>,
     /// Phases of the two motors, rad.
+    #[serde(default, deserialize_with = "super::schema::exact")]
     pub phase_rad: Option<[f64; 2]>,
 }
 
@@ -191,6 +192,7 @@ pub struct InterpolationToml {
     /// Signal period of the scale, m.
     pub period_m: Option<f64>,
     /// Phases of the two heads, rad.
+    #[serde(default, deserialize_with = "super::schema::exact")]
     pub phase_rad: Option<[f64; 2]>,
 }
 
