@@ -1,0 +1,41 @@
+//! The simulated benches measured by `benches/instructions.rs` (callgrind) and
+//! `benches/runs.rs` (wall time). A new bench is one line in [`CASES`].
+
+use gantry_core::control::{AnyController, Arscr, ArscrParams};
+use gantry_core::PlantParams;
+use gantry_sim::SimConfig;
+
+/// A named closed-loop run: its configuration (20 s) and its controller.
+pub struct Case {
+    /// Short name, e.g. `"ideal_s1_arscr"`.
+    pub name: &'static str,
+    /// The configuration and the controller, built fresh.
+    pub build: fn() -> (SimConfig, AnyController),
+}
+
+/// Every measured bench.
+pub const CASES: &[Case] = &[Case {
+    name: "ideal_s1_arscr",
+    build: ideal_s1_arscr,
+}];
+
+/// The paper's `s1-arscr` scenario on the rigid-assumed ("ideal") plant: the true-bench
+/// parameters, S1, 20 s, Ts = 0.5 ms, two RK4 sub-steps, 1 µm encoders, filtered velocity.
+pub fn ideal_s1_arscr() -> (SimConfig, AnyController) {
+    let cfg = SimConfig {
+        plant: PlantParams::paper_true_bench(),
+        ..SimConfig::default()
+    };
+    let c = Arscr::new(ArscrParams::bench(), cfg.limits)
+        .unwrap_or_else(|e| panic!("ARSCR bench parameters: {e}"));
+    (cfg, c.into())
+}
+
+/// The case named `name`.
+#[allow(dead_code)] // used by one of the two benches only
+pub fn case(name: &str) -> (SimConfig, AnyController) {
+    match CASES.iter().find(|c| c.name == name) {
+        Some(c) => (c.build)(),
+        None => panic!("no bench case named {name}"),
+    }
+}
