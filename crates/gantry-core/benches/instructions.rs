@@ -78,7 +78,16 @@ fn setup(name: &str) -> Case {
     }
 }
 
-/// `update()` alone, [`N_UPDATES`] times.
+/// `update()` of the concrete type (static dispatch), over the samples.
+fn run<C: Controller>(ctrl: &mut C, samples: &[(f64, Measurement, RefSample)]) -> Command {
+    let mut last = Command::default();
+    for (t_s, m, r) in samples {
+        last = black_box(ctrl.update(black_box(*t_s), black_box(m), black_box(r)));
+    }
+    last
+}
+
+// `update()` alone, N_UPDATES times, called on the concrete type.
 #[library_benchmark]
 #[bench::pd(setup("PD"))]
 #[bench::ccc(setup("CCC"))]
@@ -86,13 +95,20 @@ fn setup(name: &str) -> Case {
 #[bench::rscr(setup("RSCR"))]
 #[bench::arscr(setup("ARSCR"))]
 fn update_x1000(mut c: Case) -> Case {
-    for (t_s, m, r) in &c.samples {
-        c.last = black_box(c.ctrl.update(black_box(*t_s), black_box(m), black_box(r)));
-    }
+    let s = &c.samples;
+    c.last = match &mut c.ctrl {
+        AnyController::Pd(x) => run(x, s),
+        AnyController::Ccc(x) => run(x, s),
+        AnyController::MasterSlave(x) => run(x, s),
+        AnyController::Arscr(x) => run(x, s),
+        #[allow(unreachable_patterns)] // a variant without its own arm: through the enum
+        other => run(other, s),
+    };
     c
 }
 
-/// `update()` then `signals()`, as the simulator logs every sample, [`N_UPDATES`] times.
+// `update()` then `signals()` through `&mut dyn Controller`, as the simulator calls them every
+// sample, N_UPDATES times.
 #[library_benchmark]
 #[bench::pd(setup("PD"))]
 #[bench::ccc(setup("CCC"))]
@@ -100,9 +116,10 @@ fn update_x1000(mut c: Case) -> Case {
 #[bench::rscr(setup("RSCR"))]
 #[bench::arscr(setup("ARSCR"))]
 fn update_and_signals_x1000(mut c: Case) -> Case {
+    let ctrl: &mut dyn Controller = black_box(&mut c.ctrl);
     for (t_s, m, r) in &c.samples {
-        c.last = black_box(c.ctrl.update(black_box(*t_s), black_box(m), black_box(r)));
-        black_box(c.ctrl.signals());
+        c.last = black_box(ctrl.update(black_box(*t_s), black_box(m), black_box(r)));
+        black_box(ctrl.signals());
     }
     c
 }

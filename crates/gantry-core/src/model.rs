@@ -156,8 +156,13 @@ fn tensile_terms(theta: f64) -> (f64, f64) {
 
 /// The 3×3 mass matrix `M(q)`, kg / kg·m / kg·m².
 pub fn mass_matrix(p: &PlantParams, q: &Vector3<f64>) -> Matrix3<f64> {
-    let (theta, h) = (q[1], q[2]);
-    let (st, ct) = (libm::sin(theta), libm::cos(theta));
+    let (st, ct) = libm::sincos(q[1]);
+    mass_matrix_sc(p, q[2], st, ct)
+}
+
+/// [`mass_matrix`] at `h` (m) with `sinθ`, `cosθ` given (one `sincos` per plant evaluation).
+#[inline]
+fn mass_matrix_sc(p: &PlantParams, h: f64, st: f64, ct: f64) -> Matrix3<f64> {
     let l = 0.5 * p.lb_m;
     let m11 = p.m1_kg + p.m2_kg + p.mb_kg + p.mh_kg;
     let m12 = (p.m2_kg - p.m1_kg) * l + p.mh_kg * h * ct;
@@ -172,9 +177,21 @@ pub fn mass_matrix(p: &PlantParams, q: &Vector3<f64>) -> Matrix3<f64> {
 /// `c1 = mh(2cosθ·θ̇ḣ − hθ̇²sinθ)`, `c2 = 2mh·hḣθ̇ + kr·θ + kL·L_b²(1 − 1/√(1+θ²))θ`,
 /// `c3 = −mh·hθ̇²`.
 pub fn bias_forces(p: &PlantParams, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vector3<f64> {
+    let (st, ct) = libm::sincos(q[1]);
+    bias_forces_sc(p, q, qd, st, ct)
+}
+
+/// [`bias_forces`] with `sinθ`, `cosθ` given.
+#[inline]
+fn bias_forces_sc(
+    p: &PlantParams,
+    q: &Vector3<f64>,
+    qd: &Vector3<f64>,
+    st: f64,
+    ct: f64,
+) -> Vector3<f64> {
     let (theta, h) = (q[1], q[2]);
     let (thd, hd) = (qd[1], qd[2]);
-    let (st, ct) = (libm::sin(theta), libm::cos(theta));
     let (_, one_minus_inv_s) = tensile_terms(theta);
     let mh = p.mh_kg;
     Vector3::new(
@@ -218,8 +235,10 @@ pub fn accelerations(p: &PlantParams, s: &PlantState, inp: &PlantInputs) -> Plan
         inp.motor_force_n[0] - fr[0] - inp.disturbance_n[0],
         inp.motor_force_n[1] - fr[1] - inp.disturbance_n[1],
     ];
-    let m = mass_matrix(p, &q);
-    let c = bias_forces(p, &q, &qd);
+    // One sincos for the mass matrix and the bias forces (the cost of a plant evaluation).
+    let (st, ct) = libm::sincos(q[1]);
+    let m = mass_matrix_sc(p, q[2], st, ct);
+    let c = bias_forces_sc(p, &q, &qd, st, ct);
     match prescribed {
         Some(hdd) => {
             let gq = generalized_forces(p, net, 0.0);

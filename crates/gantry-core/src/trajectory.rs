@@ -53,10 +53,7 @@ impl RampedSine {
 
     fn eval(&self, t: f64) -> RefSample {
         let w = 2.0 * core::f64::consts::PI * self.frequency_hz;
-        let (s, c) = (
-            libm::sin(w * t + self.phase_rad),
-            libm::cos(w * t + self.phase_rad),
-        );
+        let (s, c) = libm::sincos(w * t + self.phase_rad);
         let (g, g1, g2) = if self.ramp_s > 0.0 {
             let tau2 = self.ramp_s * self.ramp_s;
             let e = libm::exp(-t * t / (2.0 * tau2));

@@ -272,7 +272,27 @@ pub struct Arscr {
     xi_hat: [f64; 9],
     /// `‖ξmax − ξmin‖` in mixed ξ units.
     xi_m_norm: f64,
+    /// Robust-gain cap of the `x` row, `max(κ·M11(ξmin)/Ts − K2,1, 0)` (independent of `h`).
+    cap_x: f64,
+    /// The `θ` row's cap and the `h` (m) it is for (it depends on `h` only).
+    cap_theta: CapMemo,
+    lambda: LambdaMemo,
     sig: Signals,
+}
+
+/// The `θ` row's robust-gain cap for one `h`, kept while `h` does not change.
+#[derive(Clone, Copy, Debug)]
+struct CapMemo {
+    /// End-effector offset the cap is for, m; NaN before the first sample.
+    h_m: f64,
+    /// The cap, N·m·s/rad.
+    cap: f64,
+}
+
+/// `max(κ·M_ii(ξmin, h)/Ts − K2,i, 0)`: the discrete-time cap on the robust gain of row `i`.
+#[inline]
+fn gain_cap(p: &ArscrParams, m_ii: f64, i: usize) -> f64 {
+    (p.loop_gain_cap * m_ii / p.ts_s - p.k2[i]).max(0.0)
 }
 
 impl Arscr {
@@ -286,6 +306,8 @@ impl Arscr {
             let d = p.xi_max[j] - p.xi_min[j];
             s += d * d;
         }
+        // M11(ξmin) does not depend on h: its cap is computed once.
+        let m_min = design::mass_matrix(&Xi::from_row_slice(&p.xi_min), p.lb_m, 0.0);
         Ok(Self {
             p,
             limits,
@@ -293,6 +315,12 @@ impl Arscr {
             proj,
             xi_hat: p.xi0,
             xi_m_norm: libm::sqrt(s),
+            cap_x: gain_cap(&p, m_min[(0, 0)], 0),
+            cap_theta: CapMemo {
+                h_m: f64::NAN,
+                cap: f64::NAN,
+            },
+            lambda: LambdaMemo::EMPTY,
             sig: Signals::default(),
         })
     }
@@ -387,7 +415,16 @@ pub fn min_eig_sym4(s: &Matrix4<f64>) -> f64 {
     if !lo.is_finite() || !scale.is_finite() {
         return f64::NAN;
     }
-    let mut mu = lo;
+    smallest_root_from_left([c3, c2, c1, c0], lo, scale)
+}
+
+/// The smallest root of `μ⁴ + c3μ³ + c2μ² + c1μ + c0` (all roots real) by Newton's method
+/// from `start`, a point left of it; stops when a step is below `1e-14·scale` or would go
+/// backwards (rounding near the root), after 60 steps at most.
+#[inline]
+fn smallest_root_from_left(c: [f64; 4], start: f64, scale: f64) -> f64 {
+    let [c3, c2, c1, c0] = c;
+    let mut mu = start;
     for _ in 0..60 {
         let f = (((mu + c3) * mu + c2) * mu + c1) * mu + c0;
         let df = ((4.0 * mu + 3.0 * c3) * mu + 2.0 * c2) * mu + c1;
@@ -407,6 +444,110 @@ pub fn min_eig_sym4(s: &Matrix4<f64>) -> f64 {
         }
     }
     mu
+}
+
+/// Theorem 1's `λ` kept between samples: recomputed only when `M̂` changes, by Newton from a
+/// start next to the last `σmin(sym Λ2)`.
+///
+/// `sym Λ2 = [[A, B], [B, K2]]` with `A = sym(M̂·K1)`, `B = −M̂/2`; its characteristic
+/// polynomial is written out from the principal minors (no 4×4 products). By Weyl's
+/// inequality the smallest eigenvalue moves by at most `‖ΔΛ2‖_F` when `M̂` changes, so
+/// `σmin_prev − ‖ΔΛ2‖_F` (less a rounding margin) is left of the new root and Newton's
+/// monotone convergence holds: two or three steps instead of tens from the Gershgorin bound.
+#[derive(Clone, Copy, Debug)]
+struct LambdaMemo {
+    /// `(M̂00, M̂01, M̂11)` the values are for; NaN before the first computation.
+    key: [f64; 3],
+    /// `σmin(sym Λ2)` at `key`.
+    smin: f64,
+    /// `λ` at `key`, 1/s.
+    lambda: f64,
+}
+
+impl LambdaMemo {
+    const EMPTY: Self = Self {
+        key: [f64::NAN; 3],
+        smin: f64::NAN,
+        lambda: f64::NAN,
+    };
+
+    /// `λ = 2σmin(sym Λ2)/σmax(M̂)` for `M̂`, gains `K1` (1/s) and `K2`; see [`theorem1_lambda`].
+    fn lambda(&mut self, m: &Matrix2<f64>, k1: [f64; 2], k2: [f64; 2]) -> f64 {
+        let key = [m[(0, 0)], m[(0, 1)], m[(1, 1)]];
+        if key == self.key {
+            return self.lambda;
+        }
+        // Entries of sym Λ2 (the same as lambda2_symmetric, with M̂ symmetric).
+        let (m00, m01, m11) = (key[0], key[1], key[2]);
+        let a = m00 * k1[0];
+        let b = m01 * 0.5 * (k1[0] + k1[1]);
+        let c = m11 * k1[1];
+        let (p, q, r) = (-0.5 * m00, -0.5 * m01, -0.5 * m11);
+        let (d0, d1) = (k2[0], k2[1]);
+        // Principal minors: E1 = trace, E2 = Σ 2×2, E3 = Σ 3×3, E4 = det.
+        let e1 = a + c + d0 + d1;
+        let e2 = (a * c - b * b) + (a * d0 - p * p) + (a * d1 - q * q) + (c * d0 - q * q)
+            + (c * d1 - r * r)
+            + d0 * d1;
+        let e3 = (a * c * d0 + 2.0 * b * p * q - a * q * q - c * p * p - d0 * b * b)
+            + (a * c * d1 + 2.0 * b * q * r - a * r * r - c * q * q - d1 * b * b)
+            + (a * d0 * d1 - d1 * p * p - d0 * q * q)
+            + (c * d0 * d1 - d1 * q * q - d0 * r * r);
+        // det by 2×2 minors of rows (0, 1) and rows (2, 3); rows are
+        // (a, b, p, q), (b, c, q, r), (p, q, d0, 0), (q, r, 0, d1).
+        let s0 = a * c - b * b;
+        let s1 = a * q - b * p;
+        let s2 = a * r - b * q;
+        let s3 = b * q - c * p;
+        let s4 = b * r - c * q;
+        let s5 = p * r - q * q;
+        let t5 = d0 * d1;
+        let t4 = q * d1;
+        let t3 = -r * d0;
+        let t2 = p * d1;
+        let t1 = -q * d0;
+        let t0 = p * r - q * q;
+        let e4 = s0 * t5 - s1 * t4 + s2 * t3 + s3 * t2 - s4 * t1 + s5 * t0;
+        // Gershgorin: a lower bound and the scale of the matrix.
+        let rows = [
+            (a, b.abs() + p.abs() + q.abs()),
+            (c, b.abs() + q.abs() + r.abs()),
+            (d0, p.abs() + q.abs()),
+            (d1, q.abs() + r.abs()),
+        ];
+        let mut lo = f64::INFINITY;
+        let mut scale = 0.0f64;
+        for (diag, radius) in rows {
+            lo = lo.min(diag - radius);
+            scale = scale.max(diag.abs() + radius);
+        }
+        let mut start = lo;
+        if self.smin.is_finite() {
+            let (o00, o01, o11) = (self.key[0], self.key[1], self.key[2]);
+            let (da, db, dc) = (a - o00 * k1[0], b - o01 * 0.5 * (k1[0] + k1[1]), c - o11 * k1[1]);
+            let (dp, dq, dr) = (0.5 * (o00 - m00), 0.5 * (o01 - m01), 0.5 * (o11 - m11));
+            let dfro = libm::sqrt(
+                da * da + 2.0 * db * db + dc * dc + 2.0 * (dp * dp + 2.0 * dq * dq + dr * dr),
+            );
+            let warm = self.smin - dfro - 1e-12 * scale;
+            if warm > start {
+                start = warm;
+            }
+        }
+        let smin = if lo.is_finite() && scale.is_finite() {
+            smallest_root_from_left([-e1, e2, -e3, e4], start, scale)
+        } else {
+            f64::NAN
+        };
+        let mmax = max_eig_sym2(m);
+        let lambda = if mmax > 0.0 {
+            2.0 * smin / mmax
+        } else {
+            f64::NAN
+        };
+        *self = Self { key, smin, lambda };
+        lambda
+    }
 }
 
 impl Controller for Arscr {
@@ -439,13 +580,20 @@ impl Controller for Arscr {
         let xi_hat = Xi::from_row_slice(&self.xi_hat);
         let va = phi * xi_hat;
         // Robust gains with the discrete-time cap (masses of ξmin: worst case in the bounds).
-        let m_min = design::mass_matrix(&Xi::from_row_slice(&p.xi_min), lb, m.h_m);
+        if m.h_m != self.cap_theta.h_m {
+            let m_min = design::mass_matrix(&Xi::from_row_slice(&p.xi_min), lb, m.h_m);
+            self.cap_theta = CapMemo {
+                h_m: m.h_m,
+                cap: gain_cap(p, m_min[(1, 1)], 1),
+            };
+        }
+        let caps = [self.cap_x, self.cap_theta.cap];
         let mut g = [0.0; 2];
         let mut eps_eff = 0.0;
         for i in 0..2 {
             let row_norm = phi.row(i).norm();
             let h = row_norm * self.xi_m_norm + p.delta_d[i];
-            let cap = (p.loop_gain_cap * m_min[(i, i)] / p.ts_s - k2[i]).max(0.0);
+            let cap = caps[i];
             let g_unc = h * h / (2.0 * p.epsilon_w);
             g[i] = if g_unc.is_finite() {
                 g_unc.min(cap)
@@ -470,7 +618,8 @@ impl Controller for Arscr {
         // Lyapunov value and λ with the current estimate of M (before this sample's update).
         let m_hat = design::mass_matrix(&xi_hat, lb, m.h_m);
         let lyap = 0.5 * z1.dot(&(m_hat * z1)) + 0.5 * z2.dot(&(m_hat * z2));
-        let lambda = theorem1_lambda(&m_hat, k1, k2);
+        // λ changes only with M̂ (ξ̂'s masses and h): kept, and warm-started when it moves.
+        let lambda = self.lambda.lambda(&m_hat, k1, k2);
         // Adaptation ξ̂̇ = Proj(Γτ), τ = −Ξ·z2 = −(Ξᵀ)ᵀ·z2.
         if p.adaptation && !(saturated && p.freeze_adaptation_when_saturated) {
             let tau = -(phi.transpose() * z2);
@@ -497,6 +646,9 @@ impl Controller for Arscr {
     fn reset(&mut self) {
         self.xi_hat = self.p.xi0;
         self.guard.reset();
+        // The memo of λ warm-starts from its last value: forgotten, so that a run after reset()
+        // is bit-identical to a run of a new controller.
+        self.lambda = LambdaMemo::EMPTY;
         self.sig = Signals::default();
     }
 

@@ -123,20 +123,20 @@ impl MeasurementGuard {
 
     fn plausible(&self, t_s: f64, m: &Measurement, r: &RefSample) -> bool {
         let p = &self.p;
-        let finite = m.x_m.iter().chain(m.v_mps.iter()).all(|v| v.is_finite())
-            && m.h_m.is_finite()
-            && m.hd_mps.is_finite()
-            && r.pos_m.is_finite()
-            && r.vel_mps.is_finite()
-            && r.acc_mps2.is_finite();
-        if !finite {
-            return false;
-        }
-        let in_range = m.x_m.iter().all(|x| x.abs() <= p.max_abs_position_m)
-            && m.v_mps.iter().all(|v| v.abs() <= p.max_speed_mps)
-            && m.h_m.abs() <= p.max_abs_position_m
-            && m.hd_mps.abs() <= p.max_speed_mps
-            && (m.x_m[0] - m.x_m[1]).abs() <= p.max_skew_m;
+        let (pos, spd) = (p.max_abs_position_m, p.max_speed_mps);
+        // The thresholds are finite (validated), so a NaN or ±∞ entry fails its range test:
+        // these comparisons are the finiteness test of the measurement too. Non-short-circuit
+        // `&` keeps the common (good) case free of branches.
+        let in_range = (m.x_m[0].abs() <= pos)
+            & (m.x_m[1].abs() <= pos)
+            & (m.h_m.abs() <= pos)
+            & (m.v_mps[0].abs() <= spd)
+            & (m.v_mps[1].abs() <= spd)
+            & (m.hd_mps.abs() <= spd)
+            & ((m.x_m[0] - m.x_m[1]).abs() <= p.max_skew_m)
+            & r.pos_m.is_finite()
+            & r.vel_mps.is_finite()
+            & r.acc_mps2.is_finite();
         if !in_range {
             return false;
         }

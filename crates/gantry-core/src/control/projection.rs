@@ -110,6 +110,30 @@ impl<const N: usize> BoxProjection<N> {
     /// midpoint of its interval. After the call every entry is inside the box.
     pub fn step(&self, est: &mut [f64; N], rate: &[f64; N], dt: f64) {
         let dt_ok = dt.is_finite() && dt > 0.0;
+        // The usual case, the estimate inside the box and every rate finite: there the blocking
+        // of (19) is what the clamp does anyway (an estimate at a bound pushed outward comes back
+        // to that bound), so the step is `clamp(est + dt·rate)`: the same numbers without the
+        // per-entry selects (a zero may differ in sign when a bound is −0.0).
+        let mut usual = dt_ok;
+        for i in 0..N {
+            usual &= (est[i] >= self.lower[i]) & (est[i] <= self.upper[i]) & rate[i].is_finite();
+        }
+        if usual {
+            for i in 0..N {
+                let next = est[i] + dt * rate[i];
+                let next = if next < self.lower[i] {
+                    self.lower[i]
+                } else {
+                    next
+                };
+                est[i] = if next > self.upper[i] {
+                    self.upper[i]
+                } else {
+                    next
+                };
+            }
+            return;
+        }
         let p = self.project_rate(est, rate);
         for i in 0..N {
             let (lo, hi) = (self.lower[i], self.upper[i]);
