@@ -330,7 +330,11 @@ fn assert_same_signals(k: u32, got: &Signals, want: &Signals) -> f64 {
     assert_eq!(bits(&got.z2), bits(&want.z2), "z2 at {k}");
     assert_eq!(bits(&got.xi_hat), bits(&want.xi_hat), "ξ̂ at {k}");
     assert_eq!(got.lyapunov.to_bits(), want.lyapunov.to_bits(), "V at {k}");
-    assert_eq!(bits(&got.u_unsat_n), bits(&want.u_unsat_n), "u_unsat at {k}");
+    assert_eq!(
+        bits(&got.u_unsat_n),
+        bits(&want.u_unsat_n),
+        "u_unsat at {k}"
+    );
     assert_eq!(bits(&got.robust_gain), bits(&want.robust_gain), "g at {k}");
     assert_eq!(
         got.epsilon_eff_w.to_bits(),

@@ -486,7 +486,10 @@ impl LambdaMemo {
         let (d0, d1) = (k2[0], k2[1]);
         // Principal minors: E1 = trace, E2 = Σ 2×2, E3 = Σ 3×3, E4 = det.
         let e1 = a + c + d0 + d1;
-        let e2 = (a * c - b * b) + (a * d0 - p * p) + (a * d1 - q * q) + (c * d0 - q * q)
+        let e2 = (a * c - b * b)
+            + (a * d0 - p * p)
+            + (a * d1 - q * q)
+            + (c * d0 - q * q)
             + (c * d1 - r * r)
             + d0 * d1;
         let e3 = (a * c * d0 + 2.0 * b * p * q - a * q * q - c * p * p - d0 * b * b)
@@ -524,7 +527,11 @@ impl LambdaMemo {
         let mut start = lo;
         if self.smin.is_finite() {
             let (o00, o01, o11) = (self.key[0], self.key[1], self.key[2]);
-            let (da, db, dc) = (a - o00 * k1[0], b - o01 * 0.5 * (k1[0] + k1[1]), c - o11 * k1[1]);
+            let (da, db, dc) = (
+                a - o00 * k1[0],
+                b - o01 * 0.5 * (k1[0] + k1[1]),
+                c - o11 * k1[1],
+            );
             let (dp, dq, dr) = (0.5 * (o00 - m00), 0.5 * (o01 - m01), 0.5 * (o11 - m11));
             let dfro = libm::sqrt(
                 da * da + 2.0 * db * db + dc * dc + 2.0 * (dp * dp + 2.0 * dq * dq + dr * dr),
