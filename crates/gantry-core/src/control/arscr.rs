@@ -50,7 +50,11 @@
 //! **Reported.** `V = ½z1ᵀM̂z1 + ½z2ᵀM̂z2` (29) and `λ = 2σmin(Λ2)/σmax(M̂)` (Theorem 1) with
 //! `M̂ = M(ξ̂, h)`, the controller's current estimate of the mass matrix (the true `M` is unknown
 //! to the controller; a test recomputes both with the true `M` from `z1`, `z2`). `Λ2` is
-//! symmetrised: `zᵀΛ2z` only sees its symmetric part.
+//! symmetrised: `zᵀΛ2z` only sees its symmetric part. `λ` depends on `M̂` alone (with `K1`,
+//! `K2`), so it is recomputed only when `M̂` changes, by Newton from the last value (Weyl's
+//! bound gives a start left of the new root); it agrees with [`theorem1_lambda`] to 1e-9
+//! relative (`tests/equivalence.rs` measures 4e-13). The robust-gain caps, which depend on `h`
+//! only, are likewise kept while `h` does not change.
 //!
 //! **Bad measurements.** See [`super::guard`]: a rejected sample touches no state (no NaN can
 //! reach `ξ̂`) and returns the last good command, then zero.
