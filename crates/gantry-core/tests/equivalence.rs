@@ -402,3 +402,34 @@ fn arscr_and_rscr_log_what_the_plain_law_logs() {
         }
     }
 }
+
+#[test]
+fn projection_step_is_the_projected_rate_then_the_clamp() {
+    // The step's usual path (estimate in the box, finite rates) skips the blocking of (19);
+    // here it is compared with `project_rate` followed by the clamp, including estimates on
+    // the bounds pushed outward and rates that overshoot.
+    let lo = [25.0, 0.0, -3.0, 1.5, 40.0, 40.0, 20.0, 20.0, 8000.0];
+    let hi = [35.0, 1.0, 3.0, 3.0, 100.0, 100.0, 450.0, 450.0, 15000.0];
+    let b = BoxProjection::new(lo, hi).unwrap();
+    let mut rng = Rng(7);
+    for _ in 0..20_000 {
+        let mut est = [0.0; 9];
+        let mut rate = [0.0; 9];
+        for i in 0..9 {
+            est[i] = match (rng.next() * 4.0) as u32 {
+                0 => lo[i],
+                1 => hi[i],
+                _ => rng.range(lo[i], hi[i]),
+            };
+            let mag = 10f64.powf(rng.range(-3.0, 7.0));
+            rate[i] = if rng.next() < 0.5 { mag } else { -mag };
+        }
+        let dt = 5e-4;
+        let p = b.project_rate(&est, &rate);
+        let want: [f64; 9] =
+            core::array::from_fn(|i| (est[i] + dt * p[i]).clamp(lo[i], hi[i]));
+        let mut got = est;
+        b.step(&mut got, &rate, dt);
+        assert_eq!(got, want, "from {est:?} at rates {rate:?}");
+    }
+}
