@@ -426,8 +426,7 @@ fn projection_step_is_the_projected_rate_then_the_clamp() {
         }
         let dt = 5e-4;
         let p = b.project_rate(&est, &rate);
-        let want: [f64; 9] =
-            core::array::from_fn(|i| (est[i] + dt * p[i]).clamp(lo[i], hi[i]));
+        let want: [f64; 9] = core::array::from_fn(|i| (est[i] + dt * p[i]).clamp(lo[i], hi[i]));
         let mut got = est;
         b.step(&mut got, &rate, dt);
         assert_eq!(got, want, "from {est:?} at rates {rate:?}");
