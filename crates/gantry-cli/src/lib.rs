@@ -9,6 +9,7 @@
 pub mod app;
 pub mod diag;
 pub mod figures;
+pub mod identify;
 pub mod locate;
 pub mod metrics;
 pub mod outdir;

@@ -88,6 +88,38 @@ enum Command {
         #[arg(long, short = 'q')]
         quiet: bool,
     },
+    /// Identify the nine parameters ξ of a machine from its log.
+    ///
+    /// Reads a CSV log (gantry's own log by default, or any CSV with --columns), estimates
+    /// m1, m2, mb, mh, B1, B2, A1, A2, kr by least squares on the design regressor with standard
+    /// errors, 95 % intervals, the condition number and an identifiability verdict per parameter,
+    /// and the frequency response of the common and differential modes. Writes identified.toml
+    /// (a scenario with ξ0, ξmin, ξmax for ARSCR), report.md, estimates.csv and
+    /// figures/validation.svg, figures/bode.svg. Exit code 2 on a bad log (nothing written).
+    Identify {
+        /// The log (CSV with a header row).
+        log: PathBuf,
+        /// Column mapping, key=column pairs: time, x1, x2 (encoder positions, m), u1, u2 (motor
+        /// forces, N), h (end-effector offset, m; h=none if absent). Default: gantry's log,
+        /// time=t,x1=x1_meas,x2=x2_meas,u1=u1,u2=u2,h=h.
+        #[arg(long, value_name = "MAP")]
+        columns: Option<String>,
+        /// Output folder [default: out/identify-<log name>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Cut-off of the zero-phase low-pass, Hz [default: 40].
+        #[arg(long, value_name = "HZ")]
+        cutoff: Option<f64>,
+        /// Motor distance L_b, m [default: 0.8].
+        #[arg(long, value_name = "M")]
+        lb: Option<f64>,
+        /// Also fit the width of the Coulomb feature tanh(v/w) (a 1-D nonlinear search).
+        #[arg(long)]
+        fit_coulomb_width: bool,
+        /// No summary on stdout.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
     /// Print a fully commented scenario with every field, its unit and default.
     ///
     /// The output is itself a valid scenario: `gantry example > my.toml && gantry run my.toml`.
@@ -128,6 +160,23 @@ fn main() -> ExitCode {
             },
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),
+        Command::Identify {
+            log,
+            columns,
+            out,
+            cutoff,
+            lb,
+            fit_coulomb_width,
+            quiet,
+        } => gantry_cli::identify::identify(&gantry_cli::identify::IdentifyOptions {
+            log,
+            columns,
+            out,
+            cutoff_hz: cutoff,
+            lb_m: lb,
+            fit_coulomb_width,
+            quiet,
+        }),
         Command::Example => {
             app::example();
             Ok(())
