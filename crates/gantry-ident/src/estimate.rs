@@ -16,7 +16,10 @@
 //! residuals of filtered data are coloured, and the textbook `σ²(XᵀX)⁻¹` would understate the
 //! errors. A leave-one-block-out jackknife over eight contiguous blocks gives a second standard
 //! error that also sees model error varying along the record; each parameter gets the larger.
-//! Intervals are ±1.96 standard errors (95 %).
+//! Last, the fit is repeated with the filter's cut-off at 70 %: the processing (filter,
+//! differences, Coulomb feature) leaves a small deterministic error that no noise statistic
+//! sees, and how far the estimate moves with the cut-off is added to the standard error in
+//! quadrature. Intervals are ±1.96 standard errors (95 %).
 //!
 //! **Identifiability.** A parameter whose 95 % interval half-width exceeds
 //! [`IdentOptions::max_rel_half_width`] of its scale `max(|ξ̂|, |prior|)` — or whose column lies
@@ -481,6 +484,9 @@ struct Fit {
 
 const RANK_TOL: f64 = 1e-10;
 
+/// Cut-off ratio of the processing-sensitivity fit (see [`identify`]).
+pub const SENSITIVITY_CUTOFF_RATIO: f64 = 0.7;
+
 /// Blocks of the leave-one-block-out jackknife.
 const JACKKNIFE_BLOCKS: usize = 8;
 
@@ -742,6 +748,25 @@ pub fn identify(data: &Dataset, opt: &IdentOptions) -> Result<Identification, Id
     } else {
         cur
     };
+    // Processing sensitivity: the same fit with the cut-off at 70 %. The filter, the differences
+    // and the Coulomb feature leave a small deterministic error that no noise statistic sees;
+    // how much the estimate moves with the cut-off measures it, and it is added in quadrature.
+    let mut final_fit = final_fit;
+    if !free.is_empty() {
+        let low = IdentOptions {
+            cutoff_hz: SENSITIVITY_CUTOFF_RATIO * opt.cutoff_hz,
+            ..*opt
+        };
+        if let Ok(reg_low) = build_regression(data, &low, w) {
+            let alt = fit(&reg_low, &free, &prior.xi0, 1, false);
+            for &j in &free {
+                let d = alt.xi[j] - final_fit.xi[j];
+                if d.is_finite() {
+                    final_fit.se[j] = final_fit.se[j].hypot(d);
+                }
+            }
+        }
+    }
     let mut params = Vec::with_capacity(9);
     for j in 0..9 {
         let (value, se, status) = match &reasons[j] {
