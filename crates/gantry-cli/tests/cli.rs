@@ -190,7 +190,7 @@ fn example_is_a_valid_scenario_listing_every_field() {
 fn every_scenario_file_checks_and_runs() {
     let dir = tempfile::tempdir().unwrap();
     let mut files: Vec<PathBuf> = Vec::new();
-    for sub in ["scenarios", "scenarios/paper"] {
+    for sub in ["scenarios", "scenarios/paper", "scenarios/identification"] {
         for e in fs::read_dir(repo_root().join(sub)).unwrap() {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|x| x == "toml") {
@@ -657,4 +657,154 @@ fn rerun_replaces_the_output_folder() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(names.len(), 2, "a.toml and o only: {names:?}");
+}
+
+/// A synthetic log in gantry's column names: `rows` samples at 1 kHz of a moving stage;
+/// `edit(k, fields)` may change row `k`'s fields (t, x1_meas, x2_meas, u1, u2, h).
+fn ident_log(
+    dir: &Path,
+    name: &str,
+    rows: usize,
+    edit: impl Fn(usize, &mut Vec<String>),
+) -> String {
+    let mut s = String::from("t,x1_meas,x2_meas,u1,u2,h\n");
+    for k in 0..rows {
+        let t = k as f64 * 1e-3;
+        let x = 0.1 * (2.0 * std::f64::consts::PI * t).sin();
+        let mut f = vec![
+            format!("{t}"),
+            format!("{x}"),
+            format!("{}", x + 1e-5),
+            format!("{}", 500.0 * x),
+            format!("{}", 450.0 * x),
+            "0.1".to_string(),
+        ];
+        edit(k, &mut f);
+        s.push_str(&f.join(","));
+        s.push('\n');
+    }
+    let p = dir.join(name);
+    fs::write(&p, s).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn identify_bad_logs_exit_2_with_a_located_message_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out").display().to_string();
+    let cases: Vec<(String, Vec<&str>, Vec<String>)> = vec![
+        (
+            ident_log(dir.path(), "nan.csv", 3000, |k, f| {
+                if k == 10 {
+                    f[1] = "NaN".into()
+                }
+            }),
+            vec![],
+            vec![":12: column `x1_meas` = NaN: must be a finite number".into()],
+        ),
+        (
+            ident_log(dir.path(), "back.csv", 3000, |k, f| {
+                if k == 100 {
+                    f[0] = "0.05".into()
+                }
+            }),
+            vec![],
+            vec![":102: column `t` = 0.05: time must increase strictly".into()],
+        ),
+        (
+            ident_log(dir.path(), "short.csv", 150, |_, _| {}),
+            vec![],
+            vec!["too short: 150 samples".into()],
+        ),
+        (
+            ident_log(dir.path(), "still.csv", 3000, |_, f| {
+                f[1] = "0.2".into();
+                f[2] = "0.2".into();
+                f[3] = "5".into();
+            }),
+            vec![],
+            vec!["column `u1`".into(), "no excitation".into()],
+        ),
+        (
+            ident_log(dir.path(), "named.csv", 3000, |_, _| {}),
+            vec!["--columns", "x2=enc2"],
+            vec![":1: column `enc2`: missing column for `x2`".into()],
+        ),
+        (
+            ident_log(dir.path(), "badmap.csv", 3000, |_, _| {}),
+            vec!["--columns", "speed=v"],
+            vec!["unknown key `speed`".into()],
+        ),
+    ];
+    for (file, extra, fragments) in &cases {
+        let mut args = vec!["identify", file.as_str(), "--out", out.as_str()];
+        args.extend(extra.iter().copied());
+        let o = run(&args);
+        let mut frags: Vec<&str> = fragments.iter().map(String::as_str).collect();
+        if !extra.contains(&"speed=v") {
+            frags.push(file.as_str());
+        }
+        assert_bad_input(&o, dir.path(), &frags);
+    }
+    let missing = dir.path().join("nope.csv").display().to_string();
+    let o = run(&["identify", &missing, "--out", &out]);
+    assert_bad_input(&o, dir.path(), &["nope.csv", "cannot open the log"]);
+}
+
+#[test]
+fn identify_a_simulated_log_writes_a_checked_scenario_report_and_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    let sc = repo_root().join("scenarios/identification/closed-loop-sine.toml");
+    let o = run(&[
+        "run",
+        &sc.display().to_string(),
+        "--out",
+        &sim.display().to_string(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("ident");
+    let o = run(&[
+        "identify",
+        &sim.join("log.csv").display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("not identified: mb"), "{text}");
+    for f in [
+        "identified.toml",
+        "report.md",
+        "estimates.csv",
+        "figures/validation.svg",
+        "figures/bode.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let report = fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## Not determined by this log"), "{report}");
+    assert!(report.contains("Condition number"), "{report}");
+    // The snippet is a valid scenario whose ARSCR bounds contain the true bench's A1 = 180 N.
+    let snippet = out.join("identified.toml").display().to_string();
+    let c = run(&["check", &snippet]);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let toml = fs::read_to_string(out.join("identified.toml")).unwrap();
+    let row = |key: &str| -> Vec<f64> {
+        let line = toml.lines().find(|l| l.starts_with(key)).unwrap();
+        let list = line.split('[').nth(1).unwrap().trim_end_matches(']');
+        list.split(',').map(|v| v.trim().parse().unwrap()).collect()
+    };
+    let (lo, hi) = (row("xi_min"), row("xi_max"));
+    assert!(
+        lo[6] <= 180.0 && 180.0 <= hi[6],
+        "A1 bounds [{}, {}]",
+        lo[6],
+        hi[6]
+    );
+    assert!(
+        hi[6] - lo[6] < 0.5 * (450.0 - 20.0),
+        "tighter than the paper's A1 bounds"
+    );
 }

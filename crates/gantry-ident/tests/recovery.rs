@@ -5,60 +5,14 @@
 //! The experiment is `scenarios/identification/closed-loop-sine.toml` written in code: PD on a
 //! 1 Hz ±0.15 m sine, end-effector moving ±0.15 m at 0.7 Hz, 10 s, on the paper's true bench.
 
-use gantry_core::control::{Pd, PdGains};
-use gantry_core::params::PlantParams;
-use gantry_core::trajectory::{RampedSine, Trajectory};
-use gantry_ident::{identify, ColumnMap, Dataset, IdentOptions, Identification, Status};
-use gantry_sim::{run_closed_loop, EndEffectorMotion, SimConfig, SimLog};
+use gantry_ident::{identify, IdentOptions, Identification, Status};
 
-fn sine(amplitude_m: f64, frequency_hz: f64, ramp_s: f64) -> Trajectory {
-    Trajectory::Sine(RampedSine {
-        amplitude_m,
-        frequency_hz,
-        phase_rad: 0.0,
-        ramp_s,
-        offset_m: 0.0,
-    })
-}
-
-fn experiment(seed: u64, moving_end_effector: bool) -> (SimConfig, SimLog) {
-    let mut cfg = SimConfig {
-        plant: PlantParams::paper_true_bench(),
-        duration_s: 10.0,
-        reference: sine(0.15, 1.0, 0.5),
-        ..SimConfig::default()
-    };
-    if moving_end_effector {
-        cfg.end_effector = EndEffectorMotion::Prescribed(sine(0.15, 0.7, 0.0));
-    }
-    cfg.sensors.noise_std_m = 2e-7;
-    cfg.sensors.noise_seed = seed;
-    let mut pd = Pd::new(PdGains::paper(), cfg.limits).unwrap();
-    let log = run_closed_loop(&cfg, &mut pd).unwrap();
-    (cfg, log)
-}
-
-fn dataset(log: &SimLog) -> Dataset {
-    let s = log.samples();
-    let col = |f: fn(&gantry_sim::Sample) -> f64| s.iter().map(f).collect::<Vec<_>>();
-    Dataset::from_columns(
-        "sim",
-        ColumnMap::default(),
-        col(|s| s.t),
-        col(|s| s.x1_meas),
-        col(|s| s.x2_meas),
-        col(|s| s.u1),
-        col(|s| s.u2),
-        Some(col(|s| s.h)),
-        None,
-    )
-    .unwrap()
-}
+mod common;
 
 fn run(seed: u64, moving: bool) -> ([f64; 9], Identification) {
-    let (cfg, log) = experiment(seed, moving);
-    let id = identify(&dataset(&log), &IdentOptions::default()).unwrap();
-    (cfg.plant.xi(), id)
+    let (truth, log) = common::experiment(seed, moving);
+    let id = identify(&common::dataset(&log), &IdentOptions::default()).unwrap();
+    (truth, id)
 }
 
 /// Stated tolerances (the issue's): masses within 2 %, viscous friction within 5 %, Coulomb
