@@ -150,19 +150,28 @@ pub fn estimates_markdown(id: &Identification) -> String {
          |---|---:|---:|---|---:|---|---:|---:|---:|\n",
     );
     for (j, p) in id.params.iter().enumerate() {
-        let status = match &p.status {
-            Status::Estimated => "estimated".to_string(),
-            Status::FixedToPrior { .. } => "**not identified**: prior kept".to_string(),
+        let (status, interval) = match &p.status {
+            Status::Estimated => (
+                "estimated".to_string(),
+                format!("[{}, {}]", fmt_num(p.ci95[0]), fmt_num(p.ci95[1])),
+            ),
+            Status::FixedToPrior { .. } => (
+                "**not identified**: prior kept".to_string(),
+                format!(
+                    "(when free: {} ± {})",
+                    fmt_num(0.5 * (p.ci95[0] + p.ci95[1])),
+                    fmt_num(0.5 * (p.ci95[1] - p.ci95[0]))
+                ),
+            ),
         };
         let _ = writeln!(
             s,
-            "| {} ({}) | {} | {} | [{}, {}] | {:.1} % | {} | {} | {} | {} |",
+            "| {} ({}) | {} | {} | {} | {:.1} % | {} | {} | {} | {} |",
             p.name,
             p.unit,
             fmt_num(p.value),
             fmt_num(p.std_err),
-            fmt_num(p.ci95[0]),
-            fmt_num(p.ci95[1]),
+            interval,
             p.rel_half_width * 100.0,
             status,
             fmt_num(id.bounds.xi0[j]),
@@ -417,7 +426,8 @@ fn report_markdown(
          Butterworth low-pass at {} Hz (order {} per pass), {} rows kept at {:.0} Hz after \
          decimation by {} and after leaving out samples within 1/f_c of a standstill (< {} m/s). \
          Standard errors: the larger of the Newey–West sandwich (lag {}) and an 8-block \
-         jackknife. Coulomb feature tanh(v/{} m/s).\n",
+         jackknife, combined in quadrature with the estimate's shift when the cut-off is 70 %. \
+         Coulomb feature tanh(v/{} m/s).\n",
         io.cutoff_hz,
         io.filter_order,
         r.t_s.len(),
