@@ -258,10 +258,10 @@ fn validation_figure(id: &Identification) -> Result<Figure, CliError> {
     let n = r.t_s.len();
     let mut panels = Vec::new();
     let mut resid = [Vec::with_capacity(n), Vec::with_capacity(n)];
-    for m in 0..2 {
+    for (m, res) in resid.iter_mut().enumerate() {
         let meas: Vec<f64> = (0..n).map(|k| r.y[2 * k + m]).collect();
         let pred: Vec<f64> = (0..n).map(|k| id.predicted_n[2 * k + m]).collect();
-        resid[m] = meas.iter().zip(&pred).map(|(a, b)| a - b).collect();
+        *res = meas.iter().zip(&pred).map(|(a, b)| a - b).collect();
         panels.push(
             Panel::new(
                 format!(
