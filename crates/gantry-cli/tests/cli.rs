@@ -63,6 +63,7 @@ fn help_is_complete_for_every_subcommand() {
         "run",
         "check",
         "example",
+        "identify",
         "Exit codes",
         "2 bad input",
     ] {
@@ -91,6 +92,17 @@ fn help_is_complete_for_every_subcommand() {
             ][..],
         ),
         ("check", &["SCENARIOS", "line, column"][..]),
+        (
+            "identify",
+            &[
+                "LOG",
+                "--columns",
+                "time=t,x1=x1_meas",
+                "--out",
+                "identified.toml",
+                "Exit code 2",
+            ][..],
+        ),
         ("example", &["every field"][..]),
     ] {
         let o = run(&[sub, "--help"]);

@@ -5,7 +5,7 @@
 
 use gantry_core::control::ArscrParams;
 use gantry_ident::{identify, IdentOptions};
-use gantry_sim::{Metrics, SimConfig, SimLog};
+use gantry_sim::{Metrics, SimLog};
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -49,7 +49,6 @@ fn main() {
             whole.e_x.settling_time_s,
         );
     }
-    let _ = SimConfig::default();
 }
 
 fn xi_at(log: &SimLog, t_s: f64) -> [f64; 9] {
