@@ -99,6 +99,7 @@ pub fn identify(opt: &IdentifyOptions) -> Result<(), CliError> {
     for f in &figs {
         let svg = f.to_svg()?;
         dir.write(format!("figures/{}.svg", f.name), &svg)?;
+        f.write_png(&dir.path().join(format!("figures/{}.png", f.name)))?;
         svgs.push(f.name.clone());
     }
     dir.write("identified.toml", &snippet)?;
@@ -124,7 +125,7 @@ pub fn identify(opt: &IdentifyOptions) -> Result<(), CliError> {
             }
         }
         println!(
-            "Outputs in {}: identified.toml, report.md, estimates.csv, figures/*.svg",
+            "Outputs in {}: identified.toml, report.md, estimates.csv, figures/*.svg and *.png",
             final_dir.display()
         );
     }

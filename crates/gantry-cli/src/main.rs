@@ -95,7 +95,7 @@ enum Command {
     /// errors, 95 % intervals, the condition number and an identifiability verdict per parameter,
     /// and the frequency response of the common and differential modes. Writes identified.toml
     /// (a scenario with ξ0, ξmin, ξmax for ARSCR), report.md, estimates.csv and
-    /// figures/validation.svg, figures/bode.svg. Exit code 2 on a bad log (nothing written).
+    /// figures/validation.svg, figures/bode.svg (and .png). Exit code 2 on a bad log (nothing written).
     Identify {
         /// The log (CSV with a header row).
         log: PathBuf,
