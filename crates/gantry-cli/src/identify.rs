@@ -484,7 +484,9 @@ fn report_markdown(
         "## Figures\n\n![validation](figures/validation.svg)\n\n![bode](figures/bode.svg)\n\n\
          Mean coherence 2–25 Hz: common mode {:.3}, differential mode {:.3} ({} / {} averages). \
          Low coherence means the mode was not excited linearly there (a closed loop holds the \
-         skew still; friction sticks at low amplitude).",
+         skew still; friction sticks at low amplitude). Each mode is a single-input estimate: \
+         when the two modes' inputs are correlated (the same chirp on both motors), the other \
+         mode's response leaks in and the phase is not that mode's (docs/IDENTIFICATION.md).",
         mean_coherence(common, 2.0, 25.0),
         mean_coherence(diff, 2.0, 25.0),
         common.averages,

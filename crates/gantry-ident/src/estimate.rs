@@ -499,6 +499,16 @@ fn hac_lag(n: usize, fs_hz: f64, cutoff_hz: f64) -> usize {
 fn fit(reg: &Regression, free: &[usize], fixed: &[f64; 9], lag: usize, jackknife: bool) -> Fit {
     let rows = reg.x.nrows();
     let p = free.len();
+    if p == 0 || rows == 0 {
+        let rss = (&reg.y - &reg.x * DVector::from_column_slice(fixed)).norm_squared();
+        return Fit {
+            xi: *fixed,
+            se: [f64::INFINITY; 9],
+            rss,
+            singular_values: Vec::new(),
+            in_null: [true; 9],
+        };
+    }
     let mut target = reg.y.clone();
     for j in (0..9).filter(|j| !free.contains(j)) {
         target -= reg.x.column(j) * fixed[j];
@@ -848,4 +858,67 @@ pub fn xi_bounds(params: &[ParamEstimate], prior: &Prior) -> XiBounds {
         b.xi_max[j] = (p.value + half).max(xi0);
     }
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn est(j: usize, value: f64, se: f64) -> ParamEstimate {
+        ParamEstimate {
+            name: XI_NAMES[j],
+            unit: XI_UNITS[j],
+            value,
+            std_err: se,
+            ci95: [value - Z95 * se, value + Z95 * se],
+            rel_half_width: Z95 * se / value.abs(),
+            status: Status::Estimated,
+        }
+    }
+
+    #[test]
+    fn bounds_follow_the_documented_rule() {
+        let prior = Prior::default();
+        let mut p: Vec<ParamEstimate> = (0..9).map(|j| est(j, prior.xi0[j], 0.0)).collect();
+        // A1: small SE → the ±10 % floor; A2: large SE → ±3.29·SE.
+        p[6] = est(6, 200.0, 1.0);
+        p[7] = est(7, 100.0, 10.0);
+        // m1: an interval reaching below 50 % of the estimate is clipped there.
+        p[0] = est(0, 30.0, 6.0);
+        // kr: not identified → the prior's bounds.
+        p[8].status = Status::FixedToPrior {
+            reason: "test".into(),
+            hint: EXCITATION_HINTS[8],
+        };
+        let b = xi_bounds(&p, &prior);
+        assert!((b.xi_min[6] - 180.0).abs() < 1e-9 && (b.xi_max[6] - 220.0).abs() < 1e-9);
+        assert!((b.xi_min[7] - (100.0 - 32.90527)).abs() < 1e-9);
+        assert!(
+            (b.xi_min[0] - 15.0).abs() < 1e-9 && (b.xi_max[0] - (30.0 + 19.743162)).abs() < 1e-6
+        );
+        assert_eq!(
+            (b.xi0[8], b.xi_min[8], b.xi_max[8]),
+            (prior.xi0[8], prior.xi_min[8], prior.xi_max[8])
+        );
+        for j in 0..9 {
+            assert!(b.xi_min[j] <= b.xi0[j] && b.xi0[j] <= b.xi_max[j]);
+        }
+    }
+
+    #[test]
+    fn bad_options_are_named() {
+        let o = IdentOptions {
+            cutoff_hz: -1.0,
+            ..IdentOptions::default()
+        };
+        assert!(o
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("cutoff_hz = -1"));
+        let mut o = IdentOptions::default();
+        o.prior.xi0[3] = 10.0;
+        let e = o.validate().unwrap_err().to_string();
+        assert!(e.contains("mh"), "{e}");
+    }
 }
