@@ -177,8 +177,8 @@ impl IdentOptions {
 pub const EXCITATION_HINTS: [&str; 9] = [
     "accelerate the motors with unequal forces (common and differential chirps)",
     "accelerate the motors with unequal forces (common and differential chirps)",
-    "accelerate both modes and move the end-effector: with h constant the four masses give only \
-     three mass-matrix entries",
+    "accelerate the skew (differential) mode, which tells mb from m1 + m2, and move the \
+     end-effector (with h constant the four masses give only three mass-matrix entries)",
     "move the end-effector along the beam while the motors accelerate (mh is told from mb only \
      by h changing)",
     "move motor 1 at several speeds in both directions (strokes long enough to reach them)",
