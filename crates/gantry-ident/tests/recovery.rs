@@ -116,3 +116,25 @@ fn a_still_end_effector_leaves_a_mass_unidentified() {
         assert!(!hint.is_empty());
     }
 }
+
+/// The optional nonlinear step, started from a wrong width (20 mm/s), moves to within a factor
+/// of four of the plant's 1 mm/s (measured: 3.2 mm/s — the rows near standstill, where the
+/// width shows most, are left out by the standstill rule, so the width is weakly determined),
+/// and the Coulomb estimates keep their 10 % tolerance.
+#[test]
+fn the_coulomb_width_step_moves_toward_the_plants_width() {
+    let (truth, log) = common::experiment(5, true);
+    let opt = IdentOptions {
+        sign_width_mps: 2e-2,
+        fit_sign_width: true,
+        ..IdentOptions::default()
+    };
+    let id = identify(&common::dataset(&log), &opt).unwrap();
+    let w = id.sign_width_mps;
+    assert!((2.5e-4..4e-3).contains(&w), "fitted width {w} m/s");
+    for j in [4, 5, 6, 7] {
+        let rel = (id.params[j].value - truth[j]).abs() / truth[j];
+        eprintln!("{} {:.3} %", id.params[j].name, rel * 100.0);
+        assert!(rel < 0.10, "{}: {:.2} %", id.params[j].name, rel * 100.0);
+    }
+}
