@@ -10,6 +10,7 @@ pub mod app;
 pub mod bench;
 pub mod diag;
 pub mod figures;
+pub mod identify;
 pub mod locate;
 pub mod metrics;
 pub mod outdir;
