@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod app;
+pub mod campaign;
 pub mod diag;
 pub mod figures;
 pub mod locate;

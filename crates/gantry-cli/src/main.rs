@@ -99,6 +99,47 @@ enum Command {
         #[arg(long, short = 'q')]
         quiet: bool,
     },
+    /// Run a campaign: a sweep file's grid × Monte Carlo draws × base scenarios × controllers.
+    ///
+    /// Writes one table, a row per run (index, swept values, status, metrics), as
+    /// DIR/results.csv, or with --shard the slice's DIR/shard-IIII-of-NNNN.csv for
+    /// `gantry merge`. With --emit-slurm, writes Slurm job scripts instead (docs/cluster/).
+    Sweep {
+        /// The sweep file (TOML; see docs/cluster/README.md).
+        sweep: PathBuf,
+        /// Run one slice: I/N (runs with index % N == I), slurm (SLURM_ARRAY_TASK_ID and
+        /// SLURM_ARRAY_TASK_COUNT) or k8s (JOB_COMPLETION_INDEX and GANTRY_SHARD_COUNT).
+        #[arg(long, value_name = "I/N|slurm|k8s")]
+        shard: Option<String>,
+        /// Results folder [default: out/<sweep name>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Worker threads [default: SLURM_CPUS_PER_TASK, else all cores]; with --emit-slurm the
+        /// CPUs per task [default: 4].
+        #[arg(long, short = 'j', value_name = "N")]
+        jobs: Option<usize>,
+        /// No progress bar and no summary.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+        /// Write DIR/sweep.sbatch, merge.sbatch and submit-slurm.sh instead of running.
+        #[arg(long)]
+        emit_slurm: bool,
+        /// With --emit-slurm: the number of shards (array tasks) [default: min(runs, 10)].
+        #[arg(long, value_name = "N", requires = "emit_slurm")]
+        array: Option<usize>,
+    },
+    /// Merge the shard files of a campaign into one table, refusing an incomplete or mixed set.
+    Merge {
+        /// Folders holding shard-*-of-*.csv files (or the files themselves).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The table to write [default: <first DIR>/results.csv].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// No summary.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
     /// Print a fully commented scenario with every field, its unit and default.
     ///
     /// The output is itself a valid scenario: `gantry example > my.toml && gantry run my.toml`.
@@ -145,6 +186,28 @@ fn main() -> ExitCode {
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),
         Command::Example => app::example(),
+        Command::Sweep {
+            sweep,
+            shard,
+            out,
+            jobs,
+            quiet,
+            emit_slurm,
+            array,
+        } => gantry_cli::campaign::sweep_cmd(
+            &sweep,
+            &gantry_cli::campaign::SweepArgs {
+                shard,
+                out,
+                jobs,
+                quiet,
+                emit_slurm,
+                array,
+            },
+        ),
+        Command::Merge { dirs, out, quiet } => {
+            gantry_cli::campaign::merge_cmd(&dirs, out.as_deref(), quiet)
+        }
     };
     match result {
         Ok(()) => ExitCode::from(EXIT_OK),
