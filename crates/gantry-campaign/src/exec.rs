@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::shard::Shard;
 use crate::sweep::Sweep;
 use crate::table::{ShardHeader, Table, SHARD_MAGIC};
-use crate::{write_atomic, CampaignError, Engine, Located, Outcome, Status, VERSION};
+use crate::{write_atomic, CampaignError, Engine, Located, Outcome, VERSION};
 
 /// How to run a campaign.
 #[derive(Clone, Copy, Debug)]
@@ -85,14 +85,7 @@ pub fn run_campaign(
                 if failed.load(Ordering::Relaxed) {
                     return Err(CampaignError::Output("stopped".into()));
                 }
-                let p = sweep.point(i);
-                let text = sweep.scenario_text(&p)?;
-                let (file, stem, dir) = sweep.scenario_origin(&p);
-                let outcome = engine.run(&file, &stem, &text, &dir).unwrap_or_else(|_| Outcome {
-                    status: Status::Error,
-                    diverged_at_s: None,
-                    metrics: vec![f64::NAN; engine.metric_columns().len()],
-                });
+                let outcome = sweep.engine_run(engine, &sweep.point(i))?;
                 pb.inc(1);
                 Ok((i, row_cells(sweep, i, &outcome)))
             })

@@ -83,28 +83,33 @@ pub struct Problem {
     pub span: Option<Range<usize>>,
 }
 
+/// One run's scenario as text, with where it came from.
+#[derive(Clone, Copy, Debug)]
+pub struct ScenarioText<'a> {
+    /// Names the scenario in messages.
+    pub file: &'a str,
+    /// Name used when the scenario has no `name`.
+    pub default_name: &'a str,
+    /// The TOML text.
+    pub src: &'a str,
+    /// Folder that relative paths in the scenario resolve against.
+    pub base_dir: &'a Path,
+    /// Replaces the scenario's `duration_s`, s.
+    pub duration_s: Option<f64>,
+}
+
 /// Loads and runs scenarios for a campaign.
 pub trait Engine: Sync {
     /// Names of the metric columns, each with its SI unit suffix (`e_s_rms_m`).
     fn metric_columns(&self) -> Vec<String>;
     /// Checks scenario text as a run would (parse, validation, controller and simulator
     /// preflight). `file` names it in messages, `default_name` is used when it has no `name`,
-    /// relative paths in it resolve against `base_dir`.
-    fn check(
-        &self,
-        file: &str,
-        default_name: &str,
-        src: &str,
-        base_dir: &Path,
-    ) -> Result<(), Problem>;
+    /// relative paths in it resolve against `base_dir`; `duration_s` replaces the scenario's
+    /// duration as `gantry run --duration` does (the steady-state window becomes the second
+    /// half of the run).
+    fn check(&self, sc: &ScenarioText<'_>) -> Result<(), Problem>;
     /// Runs scenario text and returns its metrics only.
-    fn run(
-        &self,
-        file: &str,
-        default_name: &str,
-        src: &str,
-        base_dir: &Path,
-    ) -> Result<Outcome, Problem>;
+    fn run(&self, sc: &ScenarioText<'_>) -> Result<Outcome, Problem>;
 }
 
 /// A problem located in a file: file, byte span, field, message and the file's text (for the

@@ -701,14 +701,6 @@ impl Sweep {
     /// Every edit of run `p` as `(path, segments, value, where in the sweep file)`.
     fn edits(&self, p: &Point) -> Vec<(String, Vec<Seg>, Value, Vec<Seg>)> {
         let mut e = Vec::new();
-        if let Some(d) = self.duration_s {
-            e.push((
-                "duration_s".into(),
-                vec![key("duration_s")],
-                Value::Float(d),
-                vec![key("duration_s")],
-            ));
-        }
         if let Some((i, c)) = p
             .controller
             .as_ref()
@@ -789,13 +781,55 @@ impl Sweep {
         )
     }
 
+    /// The sweep's `duration_s` (replacing every run's), s.
+    pub fn duration_s(&self) -> Option<f64> {
+        self.duration_s
+    }
+
+    /// Checks run `p`'s scenario text with the engine.
+    fn engine_check(&self, engine: &dyn Engine, p: &Point, text: &str) -> Result<(), crate::Problem> {
+        let (file, stem, dir) = self.scenario_origin(p);
+        engine.check(&crate::ScenarioText {
+            file: &file,
+            default_name: &stem,
+            src: text,
+            base_dir: &dir,
+            duration_s: self.duration_s,
+        })
+    }
+
+    /// Runs run `p` with the engine.
+    pub fn engine_run(&self, engine: &dyn Engine, p: &Point) -> Result<crate::Outcome, Box<Located>> {
+        let text = self.scenario_text(p)?;
+        let (file, stem, dir) = self.scenario_origin(p);
+        Ok(engine
+            .run(&crate::ScenarioText {
+                file: &file,
+                default_name: &stem,
+                src: &text,
+                base_dir: &dir,
+                duration_s: self.duration_s,
+            })
+            .unwrap_or_else(|_| crate::Outcome {
+                status: crate::Status::Error,
+                diverged_at_s: None,
+                metrics: vec![f64::NAN; engine.metric_columns().len()],
+            }))
+    }
+
     /// Checks every base scenario and every run's scenario as a run would, before anything
     /// runs. A failing run is blamed on the sweep-file value that makes it fail (tried one
     /// value at a time), located in the sweep file.
     pub fn check_all(&self, engine: &dyn Engine) -> Result<(), Box<Located>> {
         for b in &self.bases {
             engine
-                .check(&b.file, &b.stem, &b.source, &b.dir)
+                .check(&crate::ScenarioText {
+                    file: &b.file,
+                    default_name: &b.stem,
+                    src: &b.source,
+                    base_dir: &b.dir,
+                    duration_s: self.duration_s,
+                })
                 .map_err(|pr| {
                     Box::new(Located {
                         file: b.file.clone(),
@@ -816,15 +850,14 @@ impl Sweep {
     fn check_run(&self, engine: &dyn Engine, p: &Point) -> Result<(), Box<Located>> {
         let edits = self.edits(p);
         let text = self.text_with(p, &edits)?;
-        let (file, stem, dir) = self.scenario_origin(p);
-        let Err(problem) = engine.check(&file, &stem, &text, &dir) else {
+        let Err(problem) = self.engine_check(engine, p, &text) else {
             return Ok(());
         };
         let base = &self.bases[p.base];
         // Which single value makes the base fail?
         for e in &edits {
             let alone = self.text_with(p, std::slice::from_ref(e))?;
-            if let Err(pr) = engine.check(&file, &stem, &alone, &dir) {
+            if let Err(pr) = self.engine_check(engine, p, &alone) {
                 let shown = if e.0 == "controller.kind" {
                     format!("\"{}\"", cell(&e.2))
                 } else {

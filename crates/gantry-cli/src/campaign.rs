@@ -9,7 +9,9 @@ use anyhow::anyhow;
 use gantry_campaign::exec::{self, RunOptions};
 use gantry_campaign::shard::{jobs_from, Shard};
 use gantry_campaign::slurm::SlurmPlan;
-use gantry_campaign::{CampaignError, Engine, Located, Outcome, Problem, Status, Sweep};
+use gantry_campaign::{
+    CampaignError, Engine, Located, Outcome, Problem, ScenarioText, Status, Sweep,
+};
 
 use crate::diag::{CliError, Diagnostic};
 use crate::run::{preflight, run};
@@ -37,8 +39,11 @@ pub const METRIC_COLUMNS: [&str; 11] = [
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CliEngine;
 
-fn load(file: &str, name: &str, src: &str, dir: &Path) -> Result<Scenario, Problem> {
-    load_str(file, name, src, dir, Overrides::default()).map_err(|d| Problem {
+fn load(t: &ScenarioText<'_>) -> Result<Scenario, Problem> {
+    let ov = Overrides {
+        duration_s: t.duration_s,
+    };
+    load_str(t.file, t.default_name, t.src, t.base_dir, ov).map_err(|d| Problem {
         field: d.field,
         message: d.message,
         span: d.span,
@@ -50,8 +55,8 @@ impl Engine for CliEngine {
         METRIC_COLUMNS.iter().map(|s| s.to_string()).collect()
     }
 
-    fn check(&self, file: &str, name: &str, src: &str, dir: &Path) -> Result<(), Problem> {
-        let sc = load(file, name, src, dir)?;
+    fn check(&self, t: &ScenarioText<'_>) -> Result<(), Problem> {
+        let sc = load(t)?;
         preflight(&sc).map_err(|message| Problem {
             field: None,
             message,
@@ -59,8 +64,8 @@ impl Engine for CliEngine {
         })
     }
 
-    fn run(&self, file: &str, name: &str, src: &str, dir: &Path) -> Result<Outcome, Problem> {
-        let sc = load(file, name, src, dir)?;
+    fn run(&self, t: &ScenarioText<'_>) -> Result<Outcome, Problem> {
+        let sc = load(t)?;
         let r = run(&sc).map_err(|message| Problem {
             field: None,
             message,
@@ -170,11 +175,10 @@ pub fn sweep_cmd(path: &Path, a: &SweepArgs) -> Result<(), CliError> {
         plan.check(&out).map_err(cli_error)?;
         sweep.check_all(&engine).map_err(|l| cli_error(l.into()))?;
         for i in sweep.pilot_indices() {
-            let p = sweep.point(i);
-            let text = sweep.scenario_text(&p).map_err(|l| cli_error(l.into()))?;
-            let (file, stem, dir) = sweep.scenario_origin(&p);
             let t0 = Instant::now();
-            let _ = engine.run(&file, &stem, &text, &dir);
+            sweep
+                .engine_run(&engine, &sweep.point(i))
+                .map_err(|l| cli_error(l.into()))?;
             plan.pilot_run_s = plan.pilot_run_s.max(t0.elapsed().as_secs_f64());
         }
         plan.write(&out).map_err(cli_error)?;
