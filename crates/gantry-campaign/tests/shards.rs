@@ -1,0 +1,80 @@
+//! Campaigns through the real scenario engine (`gantry_cli::campaign::CliEngine`): shards
+//! merged equal the unsharded table byte for byte, divergence is a row, bad input is located.
+
+use std::path::{Path, PathBuf};
+
+use gantry_campaign::exec::{self, RunOptions};
+use gantry_campaign::{merge_dirs, run_campaign, Shard, Sweep};
+use gantry_cli::campaign::CliEngine;
+
+fn write_sweep(dir: &Path, text: &str) -> PathBuf {
+    std::fs::write(dir.join("base.toml"), "[controller]\nkind = \"pd\"\n").unwrap();
+    let p = dir.join("sweep.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const SWEEP: &str = r#"
+name = "t"
+base = ["base.toml"]
+controllers = ["pd", "ccc", "arscr"]
+duration_s = 0.2
+[grid]
+"sanity.max_abs_skew_m" = [2e-6, 0.025]
+[monte_carlo]
+draws = 4
+seed = 5
+[monte_carlo.fields]
+"plant.mh_kg" = { dist = "uniform", low = 1.5, high = 3.0 }
+"plant.m1_kg" = { dist = "log_normal", median = 32.0, sigma = 0.1 }
+"#;
+
+fn opts(shard: Option<Shard>, jobs: usize) -> RunOptions {
+    RunOptions {
+        shard,
+        jobs,
+        progress: false,
+    }
+}
+
+#[test]
+fn three_shards_merged_equal_the_unsharded_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = Sweep::load(&write_sweep(tmp.path(), SWEEP)).unwrap();
+    assert_eq!(sweep.run_count(), 3 * 2 * 4);
+    let whole = run_campaign(&sweep, &CliEngine, &opts(None, 2)).unwrap();
+    let whole_csv = whole.to_csv().unwrap();
+    let out = tmp.path().join("shards");
+    for i in 0..3 {
+        let s = Some(Shard::new(i, 3, "test").unwrap());
+        // One thread here, two above: the rows must not depend on the thread count either.
+        let t = run_campaign(&sweep, &CliEngine, &opts(s, 1)).unwrap();
+        assert_eq!(t.rows.len(), 8);
+        exec::write_output(&out, &sweep, s, &t).unwrap();
+    }
+    let (_, merged) = merge_dirs(&[out]).unwrap();
+    assert_eq!(merged.to_csv().unwrap(), whole_csv);
+
+    // Both statuses appear: a 2 µm skew limit makes runs diverge, and they are rows.
+    let text = String::from_utf8(whole_csv).unwrap();
+    let diverged = text.lines().filter(|l| l.contains(",diverged,")).count();
+    let ok = text.lines().filter(|l| l.contains(",ok,")).count();
+    assert!(diverged > 0 && ok > 0, "{diverged} diverged, {ok} ok:\n{text}");
+    assert_eq!(diverged + ok, 24);
+    // Draw k is the same plant for every controller and grid value.
+    let col = |line: &str, i: usize| line.split(',').nth(i).unwrap().to_string();
+    let lines: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(col(lines[1], 5), col(lines[9], 5));
+    assert_ne!(col(lines[1], 5), col(lines[2], 5));
+}
+
+#[test]
+fn a_value_the_scenario_rejects_is_located_in_the_sweep_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = "base = [\"base.toml\"]\n[grid]\n\"plant.mh_kg\" = [2.0, -1.0]\n";
+    let sweep = Sweep::load(&write_sweep(tmp.path(), text)).unwrap();
+    let e = run_campaign(&sweep, &CliEngine, &opts(None, 1)).unwrap_err();
+    let s = e.to_string();
+    assert!(s.contains("sweep.toml:3:"), "{s}");
+    assert!(s.contains("run 1 sets plant.mh_kg = -1"), "{s}");
+}
