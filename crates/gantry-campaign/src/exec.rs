@@ -60,10 +60,8 @@ pub fn run_campaign(
     let total = sweep.run_count();
     let indices: Vec<usize> = (0..total).filter(|&i| shard.contains(i)).collect();
     let pb = if opt.progress && std::io::stderr().is_terminal() {
-        let pb = ProgressBar::with_draw_target(
-            Some(indices.len() as u64),
-            ProgressDrawTarget::stderr(),
-        );
+        let pb =
+            ProgressBar::with_draw_target(Some(indices.len() as u64), ProgressDrawTarget::stderr());
         if let Ok(style) = ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {bar:32} {pos}/{len} runs, ETA {eta} {msg}",
         ) {

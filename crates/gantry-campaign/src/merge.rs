@@ -79,8 +79,8 @@ pub fn merge_dirs(inputs: &[PathBuf]) -> Result<(ShardHeader, Table), CampaignEr
     let mut seen: BTreeMap<usize, PathBuf> = BTreeMap::new();
     let mut rows: Vec<(usize, Vec<String>)> = Vec::new();
     for f in &files {
-        let text = std::fs::read_to_string(f)
-            .map_err(|e| refuse(f, format!("cannot read shard: {e}")))?;
+        let text =
+            std::fs::read_to_string(f).map_err(|e| refuse(f, format!("cannot read shard: {e}")))?;
         let (h, csv_text) = ShardHeader::parse(&text).map_err(|m| refuse(f, m))?;
         let mut rd = csv::ReaderBuilder::new()
             .has_headers(true)
@@ -105,11 +105,7 @@ pub fn merge_dirs(inputs: &[PathBuf]) -> Result<(ShardHeader, Table), CampaignEr
                 )
             };
             if h.sweep_hash != h0.sweep_hash {
-                return Err(foreign(
-                    "sweep: sweep_hash",
-                    &h.sweep_hash,
-                    &h0.sweep_hash,
-                ));
+                return Err(foreign("sweep: sweep_hash", &h.sweep_hash, &h0.sweep_hash));
             }
             if h.version != h0.version {
                 return Err(foreign("gantry version", &h.version, &h0.version));
@@ -143,9 +139,10 @@ pub fn merge_dirs(inputs: &[PathBuf]) -> Result<(ShardHeader, Table), CampaignEr
         let mut n = 0;
         for rec in rd.records() {
             let rec = rec.map_err(|e| refuse(f, format!("bad CSV row: {e}")))?;
-            let run: usize = rec.get(0).and_then(|r| r.parse().ok()).ok_or_else(|| {
-                refuse(f, format!("row {} has no run index", n + 1))
-            })?;
+            let run: usize = rec
+                .get(0)
+                .and_then(|r| r.parse().ok())
+                .ok_or_else(|| refuse(f, format!("row {} has no run index", n + 1)))?;
             if !h.shard.contains(run) || run >= h.total_runs {
                 return Err(refuse(
                     f,

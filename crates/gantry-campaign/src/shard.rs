@@ -58,10 +58,7 @@ impl Shard {
 
     /// Parses `--shard`: `I/N`, `slurm` (`SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_COUNT`) or
     /// `k8s` (`JOB_COMPLETION_INDEX`, `GANTRY_SHARD_COUNT`), reading variables with `env`.
-    pub fn parse(
-        arg: &str,
-        env: &dyn Fn(&str) -> Option<String>,
-    ) -> Result<Self, CampaignError> {
+    pub fn parse(arg: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<Self, CampaignError> {
         let num = |name: &str, v: &str, what: &str| -> Result<usize, CampaignError> {
             v.trim().parse::<usize>().map_err(|_| {
                 CampaignError::BadOption(format!(
@@ -189,7 +186,10 @@ mod tests {
     fn shard_arguments_and_environment() {
         assert_eq!(
             Shard::parse("3/10", &none).unwrap(),
-            Shard { index: 3, count: 10 }
+            Shard {
+                index: 3,
+                count: 10
+            }
         );
         let e = Shard::parse("3/3", &none).unwrap_err().to_string();
         assert!(e.contains("shard index 3 is out of range"), "{e}");
@@ -202,7 +202,10 @@ mod tests {
             "GANTRY_SHARD_COUNT" => Some("7".to_string()),
             _ => None,
         };
-        assert_eq!(Shard::parse("slurm", &env).unwrap(), Shard { index: 2, count: 5 });
+        assert_eq!(
+            Shard::parse("slurm", &env).unwrap(),
+            Shard { index: 2, count: 5 }
+        );
         let e = Shard::parse("k8s", &env).unwrap_err().to_string();
         assert!(e.contains("index 7 is out of range"), "{e}");
         let e = Shard::parse("slurm", &none).unwrap_err().to_string();
@@ -213,7 +216,10 @@ mod tests {
             "SLURM_ARRAY_TASK_MAX" => Some("2".to_string()),
             _ => None,
         };
-        assert_eq!(Shard::parse("slurm", &old).unwrap(), Shard { index: 1, count: 3 });
+        assert_eq!(
+            Shard::parse("slurm", &old).unwrap(),
+            Shard { index: 1, count: 3 }
+        );
         let cpus = |k: &str| (k == "SLURM_CPUS_PER_TASK").then(|| "3".to_string());
         assert_eq!(jobs_from(None, &cpus).unwrap(), 3);
         assert_eq!(jobs_from(Some(2), &cpus).unwrap(), 2);

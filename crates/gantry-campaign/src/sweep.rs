@@ -558,7 +558,9 @@ impl Sweep {
                 }
                 .map_err(fail)?;
                 if grid.iter().any(|a| a.path == *path) {
-                    return Err(fail("is also a grid axis; a field is either swept or drawn".into()));
+                    return Err(fail(
+                        "is also a grid axis; a field is either swept or drawn".into(),
+                    ));
                 }
                 mc.push(McField {
                     path: path.clone(),
@@ -573,7 +575,9 @@ impl Sweep {
         let mut n: usize = bases.len().max(1);
         let factors = std::iter::once(controllers.len().max(1))
             .chain(grid.iter().map(|a| a.values.len()))
-            .chain(std::iter::once(usize::try_from(draws.max(1)).unwrap_or(usize::MAX)));
+            .chain(std::iter::once(
+                usize::try_from(draws.max(1)).unwrap_or(usize::MAX),
+            ));
         for f in factors {
             n = n.checked_mul(f).filter(|&n| n <= MAX_RUNS).ok_or_else(|| {
                 Box::new(Located::file_level(
@@ -672,7 +676,10 @@ impl Sweep {
 
     /// Draw `k`'s values of the Monte Carlo fields: a PCG stream seeded from `(seed, k)` only.
     pub fn draw_values(&self, k: u64) -> Vec<f64> {
-        let mixed = fnv1a(&k.to_le_bytes(), fnv1a(&self.seed.to_le_bytes(), 0x9e37_79b9_7f4a_7c15));
+        let mixed = fnv1a(
+            &k.to_le_bytes(),
+            fnv1a(&self.seed.to_le_bytes(), 0x9e37_79b9_7f4a_7c15),
+        );
         let mut rng = Pcg64Mcg::seed_from_u64(mixed);
         self.mc
             .iter()
@@ -761,9 +768,8 @@ impl Sweep {
                 )
             })?;
         }
-        toml::to_string(&doc).map_err(|e| {
-            self.located(&[], p.index.to_string(), format!("run {}: {e}", p.index))
-        })
+        toml::to_string(&doc)
+            .map_err(|e| self.located(&[], p.index.to_string(), format!("run {}: {e}", p.index)))
     }
 
     /// The scenario text of run `p` (the base's TOML document with the run's values written in).
@@ -787,7 +793,12 @@ impl Sweep {
     }
 
     /// Checks run `p`'s scenario text with the engine.
-    fn engine_check(&self, engine: &dyn Engine, p: &Point, text: &str) -> Result<(), crate::Problem> {
+    fn engine_check(
+        &self,
+        engine: &dyn Engine,
+        p: &Point,
+        text: &str,
+    ) -> Result<(), crate::Problem> {
         let (file, stem, dir) = self.scenario_origin(p);
         engine.check(&crate::ScenarioText {
             file: &file,
@@ -799,7 +810,11 @@ impl Sweep {
     }
 
     /// Runs run `p` with the engine.
-    pub fn engine_run(&self, engine: &dyn Engine, p: &Point) -> Result<crate::Outcome, Box<Located>> {
+    pub fn engine_run(
+        &self,
+        engine: &dyn Engine,
+        p: &Point,
+    ) -> Result<crate::Outcome, Box<Located>> {
         let text = self.scenario_text(p)?;
         let (file, stem, dir) = self.scenario_origin(p);
         Ok(engine
@@ -985,7 +1000,12 @@ mod tests {
     fn field_paths_parse_keys_and_indices() {
         assert_eq!(
             parse_field_path("controller.arscr.k1_per_s[1]"),
-            Some(vec![key("controller"), key("arscr"), key("k1_per_s"), Seg::Index(1)])
+            Some(vec![
+                key("controller"),
+                key("arscr"),
+                key("k1_per_s"),
+                Seg::Index(1)
+            ])
         );
         assert_eq!(parse_field_path("a..b"), None);
         assert_eq!(parse_field_path("a[x]"), None);
@@ -1018,11 +1038,23 @@ mod tests {
     #[test]
     fn bad_distribution_parameters_are_located() {
         for (d, want) in [
-            ("{ dist = \"normal\", mean = 1.0, std = -1.0 }", "std = -1: must be > 0"),
-            ("{ dist = \"uniform\", low = 2.0, high = 1.0 }", "low must be < high"),
-            ("{ dist = \"log_normal\", median = 0.0, sigma = 1.0 }", "median = 0"),
+            (
+                "{ dist = \"normal\", mean = 1.0, std = -1.0 }",
+                "std = -1: must be > 0",
+            ),
+            (
+                "{ dist = \"uniform\", low = 2.0, high = 1.0 }",
+                "low must be < high",
+            ),
+            (
+                "{ dist = \"log_normal\", median = 0.0, sigma = 1.0 }",
+                "median = 0",
+            ),
             ("{ dist = \"normal\", mean = 1.0 }", "needs `std`"),
-            ("{ dist = \"normal\", mean = 1.0, std = 1.0, low = 0.0 }", "`low` does not apply"),
+            (
+                "{ dist = \"normal\", mean = 1.0, std = 1.0, low = 0.0 }",
+                "`low` does not apply",
+            ),
             ("{ dist = \"cauchy\", mean = 1.0 }", "not a distribution"),
         ] {
             let src = format!(

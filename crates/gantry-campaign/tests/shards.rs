@@ -59,7 +59,10 @@ fn three_shards_merged_equal_the_unsharded_table() {
     let text = String::from_utf8(whole_csv).unwrap();
     let diverged = text.lines().filter(|l| l.contains(",diverged,")).count();
     let ok = text.lines().filter(|l| l.contains(",ok,")).count();
-    assert!(diverged > 0 && ok > 0, "{diverged} diverged, {ok} ok:\n{text}");
+    assert!(
+        diverged > 0 && ok > 0,
+        "{diverged} diverged, {ok} ok:\n{text}"
+    );
     assert_eq!(diverged + ok, 24);
     // Draw k is the same plant for every controller and grid value.
     let col = |line: &str, i: usize| line.split(',').nth(i).unwrap().to_string();

@@ -60,7 +60,11 @@ fn an_unknown_field_path_is_located_in_the_sweep_file() {
         "[monte_carlo]\ndraws = 2\nseed = 1\n[monte_carlo.fields]\n\
          \"controller.arscr.k1_per_s[0]\" = { dist = \"normal\", mean = 1.0, std = 0.1 }\n",
         &[],
-        &["s.toml:5:", "k1_per_s", "is not written in the base scenario"],
+        &[
+            "s.toml:5:",
+            "k1_per_s",
+            "is not written in the base scenario",
+        ],
     );
     refused("[grdi]\n", &[], &["s.toml:1:", "unknown field `grdi`"]);
 }
@@ -72,7 +76,11 @@ fn an_empty_range_is_located() {
         &[],
         &["s.toml:2:17", "empty list gives no runs"],
     );
-    refused("controllers = []\n", &[], &["s.toml:1:", "controllers = []"]);
+    refused(
+        "controllers = []\n",
+        &[],
+        &["s.toml:1:", "controllers = []"],
+    );
     refused(
         "[monte_carlo]\ndraws = 0\nseed = 1\n",
         &[],
@@ -83,12 +91,22 @@ fn an_empty_range_is_located() {
 #[test]
 fn distribution_parameters_out_of_range_are_located() {
     for (d, want) in [
-        ("{ dist = \"normal\", mean = 2.0, std = 0.0 }", "std = 0: must be > 0"),
-        ("{ dist = \"uniform\", low = 3.0, high = 1.0 }", "low must be < high"),
-        ("{ dist = \"log_normal\", median = -2.0, sigma = 0.1 }", "median = -2"),
+        (
+            "{ dist = \"normal\", mean = 2.0, std = 0.0 }",
+            "std = 0: must be > 0",
+        ),
+        (
+            "{ dist = \"uniform\", low = 3.0, high = 1.0 }",
+            "low must be < high",
+        ),
+        (
+            "{ dist = \"log_normal\", median = -2.0, sigma = 0.1 }",
+            "median = -2",
+        ),
     ] {
-        let text =
-            format!("[monte_carlo]\ndraws = 2\nseed = 1\n[monte_carlo.fields]\n\"plant.mh_kg\" = {d}\n");
+        let text = format!(
+            "[monte_carlo]\ndraws = 2\nseed = 1\n[monte_carlo.fields]\n\"plant.mh_kg\" = {d}\n"
+        );
         refused(&text, &[], &["s.toml:5:", "plant.mh_kg", want]);
     }
     // A draw the scenario rejects (a negative mass) is blamed on its distribution.
@@ -102,9 +120,17 @@ fn distribution_parameters_out_of_range_are_located() {
 
 #[test]
 fn a_shard_index_out_of_range_is_refused() {
-    refused(GOOD, &["--shard", "3/3"], &["shard index 3 is out of range"]);
+    refused(
+        GOOD,
+        &["--shard", "3/3"],
+        &["shard index 3 is out of range"],
+    );
     refused(GOOD, &["--shard", "1/0"], &["between 1 and"]);
-    refused(GOOD, &["--shard", "slurm"], &["SLURM_ARRAY_TASK_ID is not set"]);
+    refused(
+        GOOD,
+        &["--shard", "slurm"],
+        &["SLURM_ARRAY_TASK_ID is not set"],
+    );
     let tmp = tempfile::tempdir().unwrap();
     fs::write(tmp.path().join("s.toml"), GOOD).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_gantry"))
@@ -124,7 +150,12 @@ fn shards_and_whole(dir: &Path) {
     fs::write(dir.join("s.toml"), GOOD).unwrap();
     for i in 0..3 {
         let shard = format!("{i}/3");
-        let o = gantry(dir, &["sweep", "s.toml", "--shard", &shard, "--out", "shards", "-q"]);
+        let o = gantry(
+            dir,
+            &[
+                "sweep", "s.toml", "--shard", &shard, "--out", "shards", "-q",
+            ],
+        );
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     }
     let o = gantry(dir, &["sweep", "s.toml", "--out", "whole", "-q"]);
@@ -158,7 +189,10 @@ fn merge_refuses_missing_duplicate_and_foreign_shards_and_a_rerun_completes() {
         &["1 of 3 shards missing", "shard-0001-of-0003.csv"],
     );
     // Re-running only the missing shard completes the set.
-    let o = gantry(d, &["sweep", "s.toml", "--shard", "1/3", "--out", "shards", "-q"]);
+    let o = gantry(
+        d,
+        &["sweep", "s.toml", "--shard", "1/3", "--out", "shards", "-q"],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(fs::read(&s1).unwrap(), s1_bytes);
 
@@ -196,7 +230,11 @@ fn merge_refuses_missing_duplicate_and_foreign_shards_and_a_rerun_completes() {
     // Foreign: another gantry version.
     let s2 = mixed.join("shard-0002-of-0003.csv");
     let good = fs::read_to_string(d.join("shards/shard-0002-of-0003.csv")).unwrap();
-    fs::write(&s2, good.replace("# gantry_version: ", "# gantry_version: 9")).unwrap();
+    fs::write(
+        &s2,
+        good.replace("# gantry_version: ", "# gantry_version: 9"),
+    )
+    .unwrap();
     merge_refused(
         &["merge", "mixed", "--out", "merged.csv"],
         &["shard-0002-of-0003.csv", "another gantry version"],
@@ -221,7 +259,17 @@ fn emit_slurm_writes_the_array_the_merge_and_a_time_limit() {
     fs::write(tmp.path().join("s.toml"), GOOD).unwrap();
     let o = gantry(
         tmp.path(),
-        &["sweep", "s.toml", "--emit-slurm", "--array", "3", "--jobs", "2", "--out", "c"],
+        &[
+            "sweep",
+            "s.toml",
+            "--emit-slurm",
+            "--array",
+            "3",
+            "--jobs",
+            "2",
+            "--out",
+            "c",
+        ],
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let array = fs::read_to_string(tmp.path().join("c/sweep.sbatch")).unwrap();
@@ -235,7 +283,13 @@ fn emit_slurm_writes_the_array_the_merge_and_a_time_limit() {
     assert!(!tmp.path().join("c/results.csv").exists());
     // A file in the way that gantry did not write is refused.
     fs::write(tmp.path().join("c/merge.sbatch"), "mine\n").unwrap();
-    let o = gantry(tmp.path(), &["sweep", "s.toml", "--emit-slurm", "--out", "c"]);
+    let o = gantry(
+        tmp.path(),
+        &["sweep", "s.toml", "--emit-slurm", "--out", "c"],
+    );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert_eq!(fs::read_to_string(tmp.path().join("c/merge.sbatch")).unwrap(), "mine\n");
+    assert_eq!(
+        fs::read_to_string(tmp.path().join("c/merge.sbatch")).unwrap(),
+        "mine\n"
+    );
 }
