@@ -123,7 +123,7 @@ fn cli_error(e: CampaignError) -> CliError {
 pub struct SweepArgs {
     /// `--shard I/N | slurm | k8s`.
     pub shard: Option<String>,
-    /// `--out DIR` [default: out/<sweep name>].
+    /// `--out DIR` (default `out/<sweep name>`).
     pub out: Option<PathBuf>,
     /// `--jobs N`.
     pub jobs: Option<usize>,
