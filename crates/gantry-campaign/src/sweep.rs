@@ -837,24 +837,34 @@ impl Sweep {
     /// value at a time), located in the sweep file.
     pub fn check_all(&self, engine: &dyn Engine) -> Result<(), Box<Located>> {
         for b in &self.bases {
-            engine
-                .check(&crate::ScenarioText {
-                    file: &b.file,
-                    default_name: &b.stem,
-                    src: &b.source,
-                    base_dir: &b.dir,
-                    duration_s: self.duration_s,
+            let text = |duration_s| crate::ScenarioText {
+                file: &b.file,
+                default_name: &b.stem,
+                src: &b.source,
+                base_dir: &b.dir,
+                duration_s,
+            };
+            // The base as written: its own problems are located in its own file.
+            engine.check(&text(None)).map_err(|pr| {
+                Box::new(Located {
+                    file: b.file.clone(),
+                    span: pr.span,
+                    field: pr.field,
+                    message: pr.message,
+                    help: None,
+                    source: b.source.clone(),
                 })
-                .map_err(|pr| {
-                    Box::new(Located {
-                        file: b.file.clone(),
-                        span: pr.span,
-                        field: pr.field,
-                        message: pr.message,
-                        help: None,
-                        source: b.source.clone(),
-                    })
+            })?;
+            // With the sweep's duration: a problem is the sweep's `duration_s`.
+            if let Some(d) = self.duration_s {
+                engine.check(&text(Some(d))).map_err(|pr| {
+                    self.located(
+                        &[key("duration_s")],
+                        "duration_s".into(),
+                        format!("duration_s = {d} in base {}: {}", b.file, pr.message),
+                    )
                 })?;
+            }
         }
         for i in 0..self.run_count() {
             self.check_run(engine, &self.point(i))?;

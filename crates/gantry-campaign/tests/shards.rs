@@ -81,3 +81,13 @@ fn a_value_the_scenario_rejects_is_located_in_the_sweep_file() {
     assert!(s.contains("sweep.toml:3:"), "{s}");
     assert!(s.contains("run 1 sets plant.mh_kg = -1"), "{s}");
 }
+
+#[test]
+fn a_duration_the_base_rejects_is_located_at_the_sweeps_duration() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = "base = [\"base.toml\"]\nduration_s = 1e6\n";
+    let sweep = Sweep::load(&write_sweep(tmp.path(), text)).unwrap();
+    let e = run_campaign(&sweep, &CliEngine, &opts(None, 1)).unwrap_err();
+    let s = e.to_string();
+    assert!(s.contains("sweep.toml:2:14: duration_s = 1000000 in base"), "{s}");
+}
