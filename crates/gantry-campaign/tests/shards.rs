@@ -89,5 +89,8 @@ fn a_duration_the_base_rejects_is_located_at_the_sweeps_duration() {
     let sweep = Sweep::load(&write_sweep(tmp.path(), text)).unwrap();
     let e = run_campaign(&sweep, &CliEngine, &opts(None, 1)).unwrap_err();
     let s = e.to_string();
-    assert!(s.contains("sweep.toml:2:14: duration_s = 1000000 in base"), "{s}");
+    assert!(
+        s.contains("sweep.toml:2:14: duration_s = 1000000 in base"),
+        "{s}"
+    );
 }
