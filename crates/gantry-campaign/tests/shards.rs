@@ -94,3 +94,25 @@ fn a_duration_the_base_rejects_is_located_at_the_sweeps_duration() {
         "{s}"
     );
 }
+
+#[test]
+fn the_shipped_campaign_loads_and_every_run_checks() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../campaigns/s1-five-laws-mc.toml");
+    let sweep = Sweep::load(&p).unwrap();
+    assert_eq!(sweep.run_count(), 1000);
+    sweep.check_all(&CliEngine).unwrap();
+    let cols = sweep.value_columns();
+    assert_eq!(
+        cols,
+        [
+            "run",
+            "base",
+            "controller",
+            "draw",
+            "plant.kr_nm_per_rad",
+            "plant.m1_kg",
+            "plant.m2_kg",
+            "plant.mh_kg"
+        ]
+    );
+}
