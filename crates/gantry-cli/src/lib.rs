@@ -8,6 +8,7 @@
 
 pub mod app;
 pub mod bench;
+pub mod campaign;
 pub mod diag;
 pub mod figures;
 pub mod identify;
