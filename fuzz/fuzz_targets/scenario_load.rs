@@ -21,7 +21,13 @@ fuzz_target!(|data: &[u8]| {
     if src.contains("/dev") || src.contains("/proc") || src.contains("/sys") {
         return;
     }
-    match load_str("fuzz.toml", "fuzz", src, Path::new(BASE), Overrides::default()) {
+    match load_str(
+        "fuzz.toml",
+        "fuzz",
+        src,
+        Path::new(BASE),
+        Overrides::default(),
+    ) {
         Ok(sc) => {
             black_box(&sc);
         }
