@@ -1,18 +1,25 @@
 //! The figures of a run or of the paper experiment, built as [`Figure`] descriptions.
 //!
-//! Units: time in s, positions in mm, errors in µm, forces in N. Each controller keeps its
-//! colour in every figure ([`controller_color`]).
+//! Units: time in s on axes fixed to `[0, T]`; positions and errors are given to the plot in
+//! metres and drawn in the unit their magnitude calls for (nm … m, see
+//! [`crate::plot::length_unit`]); forces in N. Each controller keeps its colour in every figure
+//! ([`controller_color`]); a grid of force panels shares one y scale.
 
 use gantry_core::params::{XI_NAMES, XI_UNITS};
+use gantry_sim::profile::{Disturbance, ForceProfile};
 use plotters::style::RGBColor;
 
-use crate::plot::{decimate_minmax, envelope, scaled, Figure, Panel, Series};
+use crate::plot::{decimate_minmax, envelope, Dash, Figure, Panel, Series};
 use crate::run::RunResult;
 use crate::scenario::{ControllerKind, ControllerSpec};
 use crate::trace::fraction_within;
 
 /// Points per series after decimation (min and max per bucket: twice this many buckets' worth).
 const BUCKETS: usize = 900;
+/// Length of the zoomed tail panels, s.
+const TAIL_S: f64 = 2.0;
+/// Two curves "coincide" when they differ by at most this fraction of the first one's peak.
+const COINCIDE: f64 = 0.02;
 
 /// The colour of a controller, the same in every figure.
 pub fn controller_color(k: ControllerKind) -> RGBColor {
@@ -32,21 +39,44 @@ pub fn css_color(k: ControllerKind) -> String {
     format!("#{r:02x}{g:02x}{b:02x}")
 }
 
-/// A lighter shade (for the second motor's force).
-fn lighter(c: RGBColor) -> RGBColor {
-    let mix = |v: u8| ((u16::from(v) + 2 * 255) / 3) as u8;
+/// A darker shade (the second motor's force, drawn dashed over the first's).
+fn darker(c: RGBColor) -> RGBColor {
+    let mix = |v: u8| (u16::from(v) * 5 / 10) as u8;
     RGBColor(mix(c.0), mix(c.1), mix(c.2))
 }
 
 const BLACK: RGBColor = RGBColor(0, 0, 0);
 const GREY: RGBColor = RGBColor(130, 130, 130);
+const SAT_RED: RGBColor = RGBColor(180, 30, 30);
+const DIST: [RGBColor; 2] = [RGBColor(0, 150, 136), RGBColor(120, 60, 160)];
 
-fn pts(t: &[f64], y: &[f64], k: f64) -> Vec<(f64, f64)> {
-    decimate_minmax(t, &scaled(y, k), BUCKETS)
+fn pts(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
+    decimate_minmax(t, y, BUCKETS)
 }
 
 fn kind(r: &RunResult) -> ControllerKind {
     r.scenario.controller.kind()
+}
+
+/// The run's time span `[0, T]`: the scenario's duration (the axis stays `[0, T]` for a run
+/// that stopped early, so the stop is visible).
+fn span(r: &RunResult) -> (f64, f64) {
+    let t1 = r.scenario.sim.duration_s;
+    if t1.is_finite() && t1 > 0.0 {
+        (0.0, t1)
+    } else {
+        (0.0, r.trace.t_s.last().copied().unwrap_or(1.0).max(1e-9))
+    }
+}
+
+fn common_span(runs: &[&RunResult]) -> (f64, f64) {
+    let t1 = runs.iter().map(|r| span(r).1).fold(0.0, f64::max);
+    (0.0, if t1 > 0.0 { t1 } else { 1.0 })
+}
+
+/// Index of the first sample at or after `t`.
+fn from(r: &RunResult, t: f64) -> usize {
+    r.trace.t_s.partition_point(|&s| s < t)
 }
 
 fn slug(s: &str) -> String {
@@ -61,48 +91,67 @@ fn slug(s: &str) -> String {
         .collect()
 }
 
-/// `x` with `x_d`, `e_s` and `e_x` of one run (the paper's Figs. 5–11).
+/// The step times of a run's deterministic disturbances, with a label each.
+fn disturbance_steps(r: &RunResult) -> Vec<(f64, String)> {
+    let mut out: Vec<(f64, String)> = Vec::new();
+    for (i, d) in r.scenario.sim.disturbance.iter().enumerate() {
+        if let Disturbance::Profile(ForceProfile::Step { t_s, .. }) = d {
+            match out.iter_mut().find(|(t, _)| t == t_s) {
+                Some(m) => m.1 = "d1, d2 step".into(),
+                None => out.push((*t_s, format!("d{} step", i + 1))),
+            }
+        }
+    }
+    out
+}
+
+fn with_markers(mut p: Panel, marks: &[(f64, String)]) -> Panel {
+    for (t, l) in marks {
+        p = p.mark(*t, l.clone());
+    }
+    p
+}
+
+/// Tracking and synchronous error of one run (the paper's Figs. 5–11); an open-loop run shows
+/// the motor positions instead of a tracking error it has no reference for.
 pub fn run_overview(r: &RunResult, name: &str, title: &str) -> Figure {
     let tr = &r.trace;
     let c = controller_color(kind(r));
-    let label = kind(r).label();
-    let mut x_panel = Panel::new("position", "t (s)", "x (mm)")
-        .with(Series::dashed(
-            "x_d reference",
-            BLACK,
-            pts(&tr.t_s, &tr.x_ref_m, 1e3),
+    let (t0, t1) = span(r);
+    let marks = disturbance_steps(r);
+    let first = if kind(r) == ControllerKind::OpenLoop {
+        Panel::new(
+            "motor positions x1 (solid), x2 (dashed)",
+            "t (s)",
+            "position",
+        )
+        .with(Series::line("x1", c, pts(&tr.t_s, &tr.x1_m)).with_width(2))
+        .with(Series::dashed("x2", darker(c), pts(&tr.t_s, &tr.x2_m)))
+    } else {
+        Panel::new("tracking error e_x = (x1 + x2)/2 − x_d", "t (s)", "e_x").with(Series::line(
+            "",
+            c,
+            pts(&tr.t_s, &tr.e_x_m),
         ))
-        .with(Series::line(format!("x ({label})"), c, pts(&tr.t_s, &tr.x_m, 1e3)).with_width(2));
-    if kind(r) == ControllerKind::OpenLoop {
-        x_panel = Panel::new("motor positions", "t (s)", "position (mm)")
-            .with(Series::line("x1", c, pts(&tr.t_s, &tr.x1_m, 1e3)).with_width(2))
-            .with(Series::line("x2", lighter(c), pts(&tr.t_s, &tr.x2_m, 1e3)).with_width(2));
-    }
-    Figure {
-        name: name.to_string(),
-        title: title.to_string(),
-        panels: vec![
-            x_panel,
-            Panel::new("synchronous error e_s = x1 − x2", "t (s)", "e_s (µm)").with(Series::line(
-                label,
-                c,
-                pts(&tr.t_s, &tr.e_s_m, 1e6),
-            )),
-            Panel::new(
-                "tracking error e_x = (x1 + x2)/2 − x_d",
-                "t (s)",
-                "e_x (µm)",
-            )
-            .with(Series::line(label, c, pts(&tr.t_s, &tr.e_x_m, 1e6))),
-        ],
-        columns: 1,
-        panel_px: (1000, 300),
-    }
+    };
+    let sync = Panel::new("synchronous error e_s = x1 − x2", "t (s)", "e_s").with(Series::line(
+        "",
+        c,
+        pts(&tr.t_s, &tr.e_s_m),
+    ));
+    let panels = [first, sync]
+        .into_iter()
+        .map(|p| with_markers(p.length().x_fixed(t0, t1), &marks))
+        .collect();
+    Figure::new(name, title, panels, 1, (1000, 300))
 }
 
 /// The reference trajectories of the runs (the paper's Fig. 4), one series per distinct label.
 pub fn references(runs: &[&RunResult], name: &str) -> Figure {
-    let mut p = Panel::new("reference inputs", "t (s)", "x_d (mm)");
+    let (t0, t1) = common_span(runs);
+    let mut p = Panel::new("reference inputs", "t (s)", "x_d")
+        .length()
+        .x_fixed(t0, t1);
     let colors = [BLACK, RGBColor(0, 114, 178), GREY, RGBColor(204, 121, 167)];
     let mut seen: Vec<&str> = Vec::new();
     for r in runs {
@@ -112,85 +161,311 @@ pub fn references(runs: &[&RunResult], name: &str) -> Figure {
         }
         let col = colors[seen.len() % colors.len()];
         seen.push(l);
-        p = p.with(Series::line(l, col, pts(&r.trace.t_s, &r.trace.x_ref_m, 1e3)).with_width(2));
+        p = p.with(Series::line(l, col, pts(&r.trace.t_s, &r.trace.x_ref_m)).with_width(2));
     }
-    Figure {
-        name: name.to_string(),
-        title: "Reference inputs (cf. paper Fig. 4)".into(),
-        panels: vec![p],
-        columns: 1,
-        panel_px: (1000, 380),
-    }
+    Figure::new(
+        name,
+        "Reference inputs (cf. paper Fig. 4)",
+        vec![p],
+        1,
+        (1000, 380),
+    )
 }
 
-/// Forces `u1`, `u2` of each run, one panel per run (the paper's Figs. 12–13).
+/// The deterministic disturbance forces of a run at its sample times (random ones are not
+/// reproduced here: `None` for them and for no disturbance).
+fn disturbance_series(r: &RunResult) -> [Option<Vec<f64>>; 2] {
+    let d = &r.scenario.sim.disturbance;
+    let eval = |d: &Disturbance| match d {
+        Disturbance::Profile(p) => Some(r.trace.t_s.iter().map(|&t| p.eval(t)).collect()),
+        _ => None,
+    };
+    [eval(&d[0]), eval(&d[1])]
+}
+
+/// True when the reference has many cycles in the run (S2's 40), so a zoom is needed.
+fn many_cycles(r: &RunResult) -> bool {
+    let x = &r.trace.x_ref_m;
+    if x.is_empty() {
+        return false;
+    }
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let crossings = x
+        .windows(2)
+        .filter(|w| (w[0] - mean) * (w[1] - mean) < 0.0)
+        .count();
+    crossings > 20
+}
+
+/// Forces `u1`, `u2` of each run, one panel per run, every panel on one y scale, with the
+/// saturation (±peak) and continuous-rating lines and any deterministic disturbance (the
+/// paper's Figs. 12–13). A reference with many cycles adds a panel of the last 2 s per run.
 pub fn forces(runs: &[&RunResult], name: &str, title: &str) -> Figure {
-    let panels = runs
-        .iter()
-        .map(|r| {
-            let c = controller_color(kind(r));
-            let tr = &r.trace;
-            Panel::new(kind(r).label(), "t (s)", "force (N)")
-                .with(Series::line("u1", c, pts(&tr.t_s, &tr.u1_n, 1.0)))
-                .with(Series::line("u2", lighter(c), pts(&tr.t_s, &tr.u2_n, 1.0)))
-        })
-        .collect::<Vec<_>>();
+    let (t0, t1) = common_span(runs);
+    let zoom = runs.iter().any(|r| many_cycles(r));
+    let mut peak = f64::INFINITY;
+    let mut cont = f64::INFINITY;
+    let mut max_abs: f64 = 0.0;
+    for r in runs {
+        let l = &r.scenario.sim.limits;
+        peak = peak.min(l.peak_n[0].min(l.peak_n[1]));
+        cont = cont.min(l.continuous_n[0].min(l.continuous_n[1]));
+        for v in r.trace.u1_n.iter().chain(&r.trace.u2_n) {
+            if v.is_finite() {
+                max_abs = max_abs.max(v.abs());
+            }
+        }
+        for d in disturbance_series(r).into_iter().flatten() {
+            max_abs = d
+                .iter()
+                .filter(|v| v.is_finite())
+                .fold(max_abs, |m, v| m.max(v.abs()));
+        }
+    }
+    let show_cont = cont.is_finite();
+    let show_peak = peak.is_finite() && max_abs >= 0.8 * peak;
+    let top = if show_peak {
+        peak
+    } else if show_cont {
+        max_abs.max(cont)
+    } else {
+        max_abs.max(1.0)
+    } * 1.08;
+    let mut panels = Vec::new();
+    for r in runs {
+        let c = controller_color(kind(r));
+        let tr = &r.trace;
+        let dist = disturbance_series(r);
+        let marks = disturbance_steps(r);
+        let make = |title: String, a: usize, x0: f64, x1: f64| {
+            let t = &tr.t_s[a.min(tr.t_s.len())..];
+            let cut = |v: &[f64]| v[a.min(v.len())..].to_vec();
+            let mut p = Panel::new(title, "t (s)", "force (N)")
+                .x_fixed(x0, x1)
+                .y_fixed(-top, top);
+            if show_cont {
+                p = p
+                    .with(Series::hline("±cont.", GREY, cont, (x0, x1)))
+                    .with(Series::hline("", GREY, -cont, (x0, x1)));
+            }
+            if show_peak {
+                p = p
+                    .with(Series::hline("±peak", SAT_RED, peak, (x0, x1)))
+                    .with(Series::hline("", SAT_RED, -peak, (x0, x1)));
+            }
+            for (i, d) in dist.iter().enumerate() {
+                if let Some(d) = d {
+                    p = p.with(
+                        Series::line(format!("d{}", i + 1), DIST[i], pts(t, &cut(d))).with_width(2),
+                    );
+                }
+            }
+            p = p
+                .with(Series::line("u1", c, pts(t, &cut(&tr.u1_n))).with_width(2))
+                .with(Series::dashed("u2", darker(c), pts(t, &cut(&tr.u2_n))).with_width(1));
+            with_markers(p, &marks)
+        };
+        let label = format!("{} on {}", kind(r).label(), r.scenario.reference_label);
+        panels.push(make(label.clone(), 0, t0, t1));
+        if zoom {
+            let a = from(r, t1 - TAIL_S);
+            panels.push(make(
+                format!("{label}, last {TAIL_S} s"),
+                a,
+                t1 - TAIL_S,
+                t1,
+            ));
+        }
+    }
     let columns = if panels.len() > 1 { 2 } else { 1 };
-    Figure {
-        name: name.to_string(),
-        title: title.to_string(),
+    let mut f = Figure::new(
+        name,
+        title,
         panels,
         columns,
-        panel_px: if columns == 2 {
-            (700, 320)
+        if columns == 2 {
+            (760, 320)
         } else {
             (1000, 360)
         },
+    );
+    let mut note = String::from("All panels share one force scale.");
+    if show_cont {
+        note.push_str(&format!(" ±cont.: continuous rating {cont} N."));
     }
+    if show_peak {
+        note.push_str(&format!(" ±peak: saturation {peak} N."));
+    } else if peak.is_finite() {
+        note.push_str(&format!(
+            " Saturation ±{peak} N lies outside the axis (|u| ≤ {max_abs:.0} N)."
+        ));
+    }
+    f = f.note(note);
+    if runs.iter().any(|r| {
+        r.scenario
+            .sim
+            .disturbance
+            .iter()
+            .any(|d| matches!(d, Disturbance::Random { .. }))
+    }) {
+        f = f.note("The random disturbance is not drawn (it is generated inside the simulator).");
+    }
+    f
+}
+
+/// `(x, y)` of a series interpolated at `x` (samples sorted by `x`).
+fn value_at(p: &[(f64, f64)], x: f64) -> Option<f64> {
+    let i = p.partition_point(|q| q.0 < x);
+    match (i.checked_sub(1).and_then(|j| p.get(j)), p.get(i)) {
+        (Some(a), Some(b)) if b.0 > a.0 => Some(a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0)),
+        (_, Some(b)) => Some(b.1),
+        (Some(a), None) => Some(a.1),
+        _ => None,
+    }
+}
+
+/// True when curve `b` lies within [`COINCIDE`] of `a`'s peak everywhere `a` is sampled.
+fn coincide(a: &[(f64, f64)], b: &[(f64, f64)]) -> bool {
+    let peak = a.iter().fold(0.0_f64, |m, p| m.max(p.1.abs()));
+    if a.is_empty() || b.is_empty() || peak <= 0.0 {
+        return false;
+    }
+    a.iter()
+        .all(|&(x, y)| value_at(b, x).is_some_and(|v| (v - y).abs() <= COINCIDE * peak))
+}
+
+/// Adds `(label, colour, points)` curves to `p`; one that coincides with an earlier curve is
+/// drawn dashed on top and says so in its label. Returns the coincidences, for a note.
+fn add_distinct(
+    mut p: Panel,
+    curves: Vec<(String, RGBColor, Vec<(f64, f64)>)>,
+    width: u32,
+) -> (Panel, Vec<(String, String)>) {
+    let mut same = Vec::new();
+    let mut drawn: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for (label, color, points) in curves {
+        let twin = drawn
+            .iter()
+            .find(|(_, q)| coincide(q, &points))
+            .map(|(l, _)| l.clone());
+        let s = match &twin {
+            Some(t) => {
+                same.push((label.clone(), t.clone()));
+                Series::line(format!("{label} (≈ {t}, dashed)"), color, points.clone())
+                    .with_dash(Dash::Dashed)
+                    .with_width(2)
+            }
+            None => Series::line(label.clone(), color, points.clone()).with_width(width),
+        };
+        p = p.with(s);
+        drawn.push((label, points));
+    }
+    (p, same)
 }
 
 /// Overlay of the controllers on one reference: error envelopes (log scale) over the whole run
-/// and the raw errors over the last two seconds.
+/// and the raw errors over the last two seconds. A curve that coincides with another (within
+/// 2 % of its peak) is dashed and named in a note.
 pub fn comparison(runs: &[&RunResult], name: &str, title: &str) -> Figure {
-    let mut env_s = Panel::new(
-        "|e_s| envelope (max per 0.25 s)",
-        "t (s)",
-        "|e_s| (µm, log)",
-    )
-    .log();
-    let mut env_x = Panel::new(
-        "|e_x| envelope (max per 0.25 s)",
-        "t (s)",
-        "|e_x| (µm, log)",
-    )
-    .log();
-    let mut tail_s = Panel::new("e_s, last 2 s", "t (s)", "e_s (µm)");
-    let mut tail_x = Panel::new("e_x, last 2 s", "t (s)", "e_x (µm)");
+    let (t0, t1) = common_span(runs);
+    let mut env_s = Vec::new();
+    let mut env_x = Vec::new();
+    let mut tail_s = Vec::new();
+    let mut tail_x = Vec::new();
     for r in runs {
         let tr = &r.trace;
         let c = controller_color(kind(r));
-        let l = kind(r).label();
+        let l = kind(r).label().to_string();
         let w = (0.25 / r.scenario.sim.ts_s).round().max(1.0) as usize;
-        env_s = env_s
-            .with(Series::line(l, c, envelope(&tr.t_s, &scaled(&tr.e_s_m, 1e6), w)).with_width(2));
-        env_x = env_x
-            .with(Series::line(l, c, envelope(&tr.t_s, &scaled(&tr.e_x_m, 1e6), w)).with_width(2));
-        let t_end = tr.t_s.last().copied().unwrap_or(0.0);
-        let i0 = tr.t_s.partition_point(|&t| t < t_end - 2.0);
-        tail_s = tail_s.with(Series::line(l, c, pts(&tr.t_s[i0..], &tr.e_s_m[i0..], 1e6)));
-        tail_x = tail_x.with(Series::line(l, c, pts(&tr.t_s[i0..], &tr.e_x_m[i0..], 1e6)));
+        env_s.push((l.clone(), c, envelope(&tr.t_s, &tr.e_s_m, w)));
+        env_x.push((l.clone(), c, envelope(&tr.t_s, &tr.e_x_m, w)));
+        let i0 = from(r, t1 - TAIL_S);
+        tail_s.push((
+            l.clone(),
+            c,
+            pts(&tr.t_s[i0..], &tr.e_s_m[i0.min(tr.e_s_m.len())..]),
+        ));
+        tail_x.push((
+            l,
+            c,
+            pts(&tr.t_s[i0..], &tr.e_x_m[i0.min(tr.e_x_m.len())..]),
+        ));
     }
-    Figure {
-        name: name.to_string(),
-        title: title.to_string(),
-        panels: vec![env_s, env_x, tail_s, tail_x],
-        columns: 2,
-        panel_px: (700, 340),
+    let mut notes = Vec::new();
+    let mut panel = |title: &str, y: &str, log: bool, tail: bool, curves, what: &str| {
+        let mut p = Panel::new(title, "t (s)", y).length();
+        p = if tail {
+            p.x_fixed(t1 - TAIL_S, t1)
+        } else {
+            p.x_fixed(t0, t1)
+        };
+        if log {
+            p = p.log();
+        }
+        let (p, same) = add_distinct(p, curves, 2);
+        for (a, b) in same {
+            let n = format!(
+                "{a}'s {what} coincides with {b}'s (within 2 % of the peak): drawn dashed."
+            );
+            if !notes.contains(&n) {
+                notes.push(n);
+            }
+        }
+        p
+    };
+    let panels = vec![
+        panel(
+            "|e_s| envelope (max per 0.25 s)",
+            "|e_s|",
+            true,
+            false,
+            env_s,
+            "e_s",
+        ),
+        panel(
+            "|e_x| envelope (max per 0.25 s)",
+            "|e_x|",
+            true,
+            false,
+            env_x,
+            "e_x",
+        ),
+        panel("e_s, last 2 s", "e_s", false, true, tail_s, "e_s"),
+        panel("e_x, last 2 s", "e_x", false, true, tail_x, "e_x"),
+    ];
+    let mut f = Figure::new(name, title, panels, 2, (760, 340));
+    for n in notes {
+        f = f.note(n);
     }
+    f
 }
 
-/// Parameter estimates `ξ̂(t)` against the plant's true values and the bounds `[ξmin, ξmax]`.
-/// `None` when the run has no estimate.
+/// Whether an estimate has settled: `None` when it has, else why not.
+fn not_converged(y: &[f64], t: &[f64], lo: f64, hi: f64) -> Option<&'static str> {
+    let (Some(&last), Some(&t_end)) = (y.last(), t.last()) else {
+        return None;
+    };
+    let span = (hi - lo).abs().max(f64::MIN_POSITIVE);
+    if (last - lo).abs() <= 0.002 * span {
+        return Some("at its lower bound");
+    }
+    if (hi - last).abs() <= 0.002 * span {
+        return Some("at its upper bound");
+    }
+    let i = t.partition_point(|&s| s < 0.9 * t_end);
+    let tail = &y[i.min(y.len() - 1)..];
+    let (mn, mx) = tail
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let scale = last.abs().max(0.01 * span);
+    (mx - mn > 0.01 * scale).then_some("still moving over the last 10 %")
+}
+
+/// Parameter estimates `ξ̂(t)` against the plant's true values and the bounds `[ξmin, ξmax]`,
+/// each panel flagged "not converged" when its estimate still moves over the last 10 % of the
+/// run or ends at a bound. `None` when the run has no estimate.
 pub fn estimates(r: &RunResult, name: &str, title: &str) -> Option<Figure> {
     let tr = &r.trace;
     if tr.xi_hat.is_empty() {
@@ -202,35 +477,33 @@ pub fn estimates(r: &RunResult, name: &str, title: &str) -> Option<Figure> {
     };
     let truth = r.scenario.sim.plant.xi();
     let c = controller_color(kind(r));
-    let (t0, t1) = (
-        tr.t_s.first().copied().unwrap_or(0.0),
-        tr.t_s.last().copied().unwrap_or(1.0),
-    );
+    let (t0, t1) = span(r);
+    let n = tr.xi_hat.len().min(tr.t_s.len());
+    let t = &tr.t_s[..n];
+    let mut flagged = Vec::new();
     let panels = (0..9)
         .map(|j| {
-            let y: Vec<f64> = tr.xi_hat.iter().map(|x| x[j]).collect();
-            Panel::new(
-                format!("{} ({})", XI_NAMES[j], XI_UNITS[j]),
-                "t (s)",
-                XI_UNITS[j],
-            )
-            .with(Series::line("estimate", c, pts(&tr.t_s, &y, 1.0)).with_width(2))
-            .with(Series::dashed(
-                "true",
-                BLACK,
-                vec![(t0, truth[j]), (t1, truth[j])],
-            ))
-            .with(Series::dashed("bounds", GREY, vec![(t0, lo[j]), (t1, lo[j])]).with_width(1))
-            .with(Series::dashed("", GREY, vec![(t0, hi[j]), (t1, hi[j])]).with_width(1))
+            let y: Vec<f64> = tr.xi_hat[..n].iter().map(|x| x[j]).collect();
+            let flag = not_converged(&y, t, lo[j], hi[j]);
+            let mut title = format!("{} ({})", XI_NAMES[j], XI_UNITS[j]);
+            if let Some(why) = flag {
+                title.push_str(" — NOT CONVERGED");
+                flagged.push(format!("{} {why}", XI_NAMES[j]));
+            }
+            // Bounds first, the estimate last and thick, so no dashed line breaks it up.
+            Panel::new(title, "t (s)", XI_UNITS[j])
+                .x_fixed(t0, t1)
+                .with(Series::hline("bounds", GREY, lo[j], (t0, t1)))
+                .with(Series::hline("", GREY, hi[j], (t0, t1)))
+                .with(Series::hline("true", BLACK, truth[j], (t0, t1)).with_width(2))
+                .with(Series::line("estimate", c, pts(t, &y)).with_width(3))
         })
         .collect();
-    Some(Figure {
-        name: name.to_string(),
-        title: title.to_string(),
-        panels,
-        columns: 3,
-        panel_px: (480, 280),
-    })
+    let mut f = Figure::new(name, title, panels, 3, (520, 280));
+    if !flagged.is_empty() {
+        f = f.note(format!("Not converged: {}.", flagged.join("; ")));
+    }
+    Some(f)
 }
 
 /// `V(t)` of each run that reports it, against Theorem 1's bound
@@ -238,12 +511,14 @@ pub fn estimates(r: &RunResult, name: &str, title: &str) -> Option<Figure> {
 /// `λ`, and against the sample-wise bound with the controller's effective `ε(t)` (its robust
 /// gain is capped in discrete time, see `gantry_core::control::arscr`). `None` when no run has `V`.
 pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> {
+    let mut notes = Vec::new();
     let panels: Vec<Panel> = runs
         .iter()
         .filter(|r| !r.trace.lyapunov.is_empty())
         .map(|r| {
             let tr = &r.trace;
             let c = controller_color(kind(r));
+            let (t0, t1) = span(r);
             let eps = match &r.scenario.controller {
                 ControllerSpec::Arscr(p) | ControllerSpec::Rscr(p) => p.epsilon_w,
                 _ => f64::NAN,
@@ -257,6 +532,25 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
                 .filter(|l| l.is_finite() && *l > 0.0)
                 .fold(f64::INFINITY, f64::min);
             let within = fraction_within(&tr.lyapunov, &bound);
+            let tail_v = tr
+                .lyapunov
+                .iter()
+                .rev()
+                .take(tr.len() / 10 + 1)
+                .fold(0.0, |m: f64, v| m.max(*v));
+            if lam.is_finite() && eps.is_finite() && tail_v > 0.0 {
+                let floor = eps / lam;
+                notes.push(format!(
+                    "{}: the bound settles at ε/λ = {} (ε = {eps} W, smallest λ = {lam:.3} 1/s); \
+                     V's largest value over the last 10 % is {}, {:.1} decades lower: ε is the \
+                     worst-case robust-term allowance of inequality (27), not the residual the \
+                     run actually has.",
+                    kind(r).label(),
+                    crate::plot::sci(floor),
+                    crate::plot::sci(tail_v),
+                    (floor / tail_v).log10()
+                ));
+            }
             let mut p = Panel::new(
                 format!(
                     "{}: V(t) ≤ bound (λ = {:.2} 1/s, ε = {} W) at {:.1} % of samples",
@@ -266,22 +560,23 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
                     100.0 * within
                 ),
                 "t (s)",
-                "V (SI: z1 in m, z2 in m/s; log)",
+                "V = ½z1ᵀMz1 + ½z2ᵀMz2 (SI; log)",
             )
             .log()
-            .with(Series::line("V(t)", c, pts(&tr.t_s, &tr.lyapunov, 1.0)));
+            .x_fixed(t0, t1)
+            .with(Series::line("V(t)", c, pts(&tr.t_s, &tr.lyapunov)).with_width(2));
             if !bound.is_empty() {
                 p = p.with(Series::dashed(
-                    "Theorem 1: e^(−λt)V(0) + (ε/λ)(1 − e^(−λt))",
+                    "Theorem 1 bound (nominal ε)",
                     BLACK,
-                    pts(&tr.t_s, &bound, 1.0),
+                    pts(&tr.t_s, &bound),
                 ));
             }
             if !varying.is_empty() {
                 p = p.with(Series::dashed(
-                    "same with ε_eff(t) of the capped robust gain",
+                    "bound with ε_eff(t)",
                     GREY,
-                    pts(&tr.t_s, &varying, 1.0),
+                    pts(&tr.t_s, &varying),
                 ));
             }
             p
@@ -290,13 +585,14 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
     if panels.is_empty() {
         return None;
     }
-    Some(Figure {
-        name: name.to_string(),
-        title: title.to_string(),
-        panels,
-        columns: 1,
-        panel_px: (1000, 330),
-    })
+    let mut f = Figure::new(name, title, panels, 1, (1000, 330)).note(
+        "Units: z1 in m, z2 in m/s, M in kg: the z2 term is in J, the z1 term in kg·m²; \
+         bound: e^(−λt)V(0) + (ε/λ)(1 − e^(−λt)).",
+    );
+    for n in notes {
+        f = f.note(n);
+    }
+    Some(f)
 }
 
 /// The figures of a single `gantry run`.
@@ -333,4 +629,51 @@ pub fn for_single_run(r: &RunResult) -> Vec<Figure> {
         figs.push(f);
     }
     figs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coinciding_curves_are_detected() {
+        let a: Vec<(f64, f64)> = (0..100)
+            .map(|i| (i as f64, (i as f64 * 0.1).sin()))
+            .collect();
+        let b: Vec<(f64, f64)> = a.iter().map(|p| (p.0, p.1 * 1.01)).collect();
+        let c: Vec<(f64, f64)> = a.iter().map(|p| (p.0, p.1 * 0.5)).collect();
+        assert!(coincide(&a, &b));
+        assert!(!coincide(&a, &c));
+        let (p, same) = add_distinct(
+            Panel::new("t", "t", "y"),
+            vec![
+                ("PD".into(), BLACK, a),
+                ("CCC".into(), GREY, b),
+                ("RSCR".into(), GREY, c),
+            ],
+            2,
+        );
+        assert_eq!(same, vec![("CCC".to_string(), "PD".to_string())]);
+        assert_eq!(p.series[1].dash, Dash::Dashed);
+        assert!(p.series[1].label.contains("≈ PD"));
+        assert_eq!(p.series[2].dash, Dash::Solid);
+    }
+
+    #[test]
+    fn convergence_flag() {
+        let t: Vec<f64> = (0..=100).map(|i| i as f64 * 0.2).collect();
+        let settled: Vec<f64> = t.iter().map(|s| 5.0 + 2.0 * (-s).exp()).collect();
+        assert_eq!(not_converged(&settled, &t, 0.0, 10.0), None);
+        let ramp: Vec<f64> = t.iter().map(|s| 1.0 + 0.2 * s).collect();
+        assert_eq!(
+            not_converged(&ramp, &t, 0.0, 10.0),
+            Some("still moving over the last 10 %")
+        );
+        let at_hi: Vec<f64> = t.iter().map(|s| (5.0 + s).min(10.0)).collect();
+        assert_eq!(
+            not_converged(&at_hi, &t, 0.0, 10.0),
+            Some("at its upper bound")
+        );
+        assert_eq!(not_converged(&[], &[], 0.0, 1.0), None);
+    }
 }

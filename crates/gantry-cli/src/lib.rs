@@ -7,8 +7,10 @@
 #![deny(missing_docs)]
 
 pub mod app;
+pub mod describe;
 pub mod diag;
 pub mod figures;
+pub mod html;
 pub mod locate;
 pub mod metrics;
 pub mod outdir;

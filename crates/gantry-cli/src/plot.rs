@@ -1,12 +1,19 @@
-//! Figures: a small declarative description ([`Figure`] → [`Panel`] → [`Series`]) rendered
-//! identically to SVG (for the HTML report) and PNG (with the embedded DejaVu Sans font, so text
-//! renders on a machine without system fonts).
+//! Figures: a small declarative description ([`Figure`] → [`Panel`] → [`Series`]) rendered by
+//! plotters to SVG; the PNG is rasterised from that same SVG by resvg (anti-aliased, with the
+//! embedded DejaVu Sans font loaded into usvg's font database), so both files show the same
+//! picture on a machine without system fonts.
+//!
+//! Layout rules every figure gets: legends sit in a band beside (or, for long labels, below) the
+//! plotting area, never on the data, with swatches drawn in the series' own dash style, and only
+//! when a panel has two or more labelled series; a panel may fix its x range (time axes
+//! `[0, T]`) and its y range (a grid sharing one scale); a length panel ([`Panel::length`])
+//! takes its series in metres and picks nm, µm, mm or m from the data ([`length_unit`]); a log
+//! axis writes all its tick labels in one style ([`log_ticks_scientific`]).
 //!
 //! Long logs are reduced for plotting with [`decimate_minmax`], which keeps each bucket's
 //! minimum and maximum, so peaks survive and a 40 000-sample run draws as ~2 000 points.
 
 use std::ops::Range;
-use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{anyhow, Result};
@@ -15,15 +22,15 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor;
 
-/// DejaVu Sans, embedded so PNG text needs no system font (licence in `assets/`).
+/// DejaVu Sans, embedded so text renders without a system font (licence in `assets/`).
 pub static DEJAVU_SANS: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
 static FONT_INIT: Once = Once::new();
 
-/// Registers the embedded font as `sans-serif` for plotters (idempotent).
+/// Registers the embedded font as `sans-serif` for plotters' text measurement (idempotent).
 pub fn register_fonts() {
     FONT_INIT.call_once(|| {
-        // The embedded font is a valid TTF; a failure would only disable PNG text.
+        // The embedded font is a valid TTF; a failure would only make label sizes approximate.
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, DEJAVU_SANS);
         let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, DEJAVU_SANS);
     });
@@ -34,7 +41,7 @@ pub fn register_fonts() {
 pub enum Dash {
     /// A solid line.
     Solid,
-    /// A dashed line (references, true values, bounds).
+    /// A dashed line (references, true values, bounds, coinciding curves).
     Dashed,
 }
 
@@ -49,7 +56,7 @@ pub struct Series {
     pub dash: Dash,
     /// Line width, px.
     pub width: u32,
-    /// The points `(x, y)` in the panel's units.
+    /// The points `(x, y)` in the panel's units (metres for a [`Panel::length`] panel).
     pub points: Vec<(f64, f64)>,
 }
 
@@ -74,9 +81,20 @@ impl Series {
         }
     }
 
+    /// A dashed horizontal line at `y` over `[x0, x1]`.
+    pub fn hline(label: impl Into<String>, color: RGBColor, y: f64, (x0, x1): (f64, f64)) -> Self {
+        Self::dashed(label, color, vec![(x0, y), (x1, y)]).with_width(1)
+    }
+
     /// The same series with another width.
     pub fn with_width(mut self, width: u32) -> Self {
         self.width = width;
+        self
+    }
+
+    /// The same series dashed.
+    pub fn with_dash(mut self, dash: Dash) -> Self {
+        self.dash = dash;
         self
     }
 }
@@ -88,11 +106,20 @@ pub struct Panel {
     pub title: String,
     /// x-axis label with unit, e.g. `"t (s)"`.
     pub x_label: String,
-    /// y-axis label with unit, e.g. `"e_s (µm)"`.
+    /// y-axis label with unit, e.g. `"force (N)"`; for a length panel the quantity only
+    /// (`"e_x"`), the unit is appended when rendering.
     pub y_label: String,
     /// Logarithmic y axis (non-positive values are dropped).
     pub log_y: bool,
-    /// The curves.
+    /// The series are lengths in metres, drawn in the unit [`length_unit`] picks.
+    pub length: bool,
+    /// Fixed x range (e.g. `[0, T]` for time axes); `None`: the data's extent.
+    pub x_range: Option<(f64, f64)>,
+    /// Fixed y range in the series' units (metres for a length panel); `None`: the data's.
+    pub y_range: Option<(f64, f64)>,
+    /// Vertical marker lines `(x, label)`, e.g. the time of a disturbance step.
+    pub markers: Vec<(f64, String)>,
+    /// The curves, drawn in order (the last on top).
     pub series: Vec<Series>,
 }
 
@@ -104,6 +131,10 @@ impl Panel {
             x_label: x_label.to_string(),
             y_label: y_label.to_string(),
             log_y: false,
+            length: false,
+            x_range: None,
+            y_range: None,
+            markers: Vec::new(),
             series: Vec::new(),
         }
     }
@@ -114,14 +145,61 @@ impl Panel {
         self
     }
 
+    /// The same panel taking its series in metres and choosing the display unit from them.
+    pub fn length(mut self) -> Self {
+        self.length = true;
+        self
+    }
+
+    /// The same panel with the x axis fixed to `[x0, x1]` (ignored unless `x0 < x1`, finite).
+    pub fn x_fixed(mut self, x0: f64, x1: f64) -> Self {
+        self.x_range = Some((x0, x1));
+        self
+    }
+
+    /// The same panel with the y axis fixed to `[y0, y1]` (ignored unless `y0 < y1`, finite).
+    pub fn y_fixed(mut self, y0: f64, y1: f64) -> Self {
+        self.y_range = Some((y0, y1));
+        self
+    }
+
+    /// Adds a vertical marker line at `x`.
+    pub fn mark(mut self, x: f64, label: impl Into<String>) -> Self {
+        self.markers.push((x, label.into()));
+        self
+    }
+
     /// Adds a series.
     pub fn with(mut self, s: Series) -> Self {
         self.series.push(s);
         self
     }
+
+    /// The series' finite y extent `(min, max)` (positive values only on a log panel).
+    pub fn y_extent(&self) -> Option<(f64, f64)> {
+        let mut r = (f64::INFINITY, f64::NEG_INFINITY);
+        for s in &self.series {
+            for &(x, y) in &s.points {
+                if x.is_finite() && y.is_finite() && (!self.log_y || y > 0.0) {
+                    r = (r.0.min(y), r.1.max(y));
+                }
+            }
+        }
+        r.0.is_finite().then_some(r)
+    }
+
+    fn legend_entries(&self) -> Vec<&Series> {
+        let e: Vec<&Series> = self.series.iter().filter(|s| !s.label.is_empty()).collect();
+        // A one-entry legend says nothing the panel title does not.
+        if e.len() < 2 {
+            Vec::new()
+        } else {
+            e
+        }
+    }
 }
 
-/// A figure: a title and a grid of panels, filled row by row.
+/// A figure: a title, a grid of panels filled row by row, and notes printed under the grid.
 #[derive(Clone, Debug)]
 pub struct Figure {
     /// File stem, e.g. `"fig05_s1_pd"`.
@@ -132,49 +210,230 @@ pub struct Figure {
     pub panels: Vec<Panel>,
     /// Number of panel columns.
     pub columns: usize,
-    /// Size of one panel, px.
+    /// Size of one panel, px (legend bands included).
     pub panel_px: (u32, u32),
+    /// Lines of explanation drawn under the panels (and repeated in the report's caption).
+    pub notes: Vec<String>,
+}
+
+/// Pixel rectangle `[x0, x1) × [y0, y1)` in figure coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rect {
+    /// Left edge, px.
+    pub x0: i32,
+    /// Top edge, px.
+    pub y0: i32,
+    /// Right edge, px.
+    pub x1: i32,
+    /// Bottom edge, px.
+    pub y1: i32,
+}
+
+impl Rect {
+    /// True when the two rectangles share any pixel.
+    pub fn overlaps(&self, o: &Rect) -> bool {
+        self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
+    }
+
+    /// True when `o` lies inside `self`.
+    pub fn contains(&self, o: &Rect) -> bool {
+        o.x0 >= self.x0 && o.x1 <= self.x1 && o.y0 >= self.y0 && o.y1 <= self.y1
+    }
+}
+
+/// Where a panel's parts ended up when it was drawn.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelLayout {
+    /// The panel's cell in the grid.
+    pub cell: Rect,
+    /// The plotting area (inside the axes).
+    pub plot: Rect,
+    /// The legend box, if the panel has a legend.
+    pub legend: Option<Rect>,
+    /// The x range drawn.
+    pub x_range: (f64, f64),
+    /// The y-axis label as drawn (with the chosen unit).
+    pub y_label: String,
+}
+
+/// Height of the figure title band, px.
+const TITLE_PX: u32 = 40;
+/// Height of one note line, px.
+const NOTE_PX: u32 = 20;
+/// Legend font size, px.
+const LEGEND_FONT: u32 = 14;
+/// Legend row height, px.
+const LEGEND_ROW: i32 = 20;
+/// Swatch length, px.
+const SWATCH: i32 = 28;
+/// A legend band to the right may take at most this share of the panel width.
+const MAX_RIGHT_SHARE: f64 = 0.3;
+
+/// Width of `s` at `px` font size in DejaVu Sans, px: a slight over-estimate (0.62 em per
+/// character; DejaVu Sans averages about 0.55 em), so a legend box never clips its text.
+pub fn text_width_px(s: &str, px: u32) -> i32 {
+    (s.chars().count() as f64 * 0.62 * f64::from(px)).ceil() as i32
+}
+
+/// Where a panel's legend goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LegendPlacement {
+    /// No legend (fewer than two labelled series).
+    None,
+    /// A band of this width (px) to the right of the plotting area.
+    Right(u32),
+    /// A band of this height (px) below the axes, entries in rows.
+    Below(u32),
+}
+
+/// The legend band of `p` in a cell of `w × h` px: to the right when the longest label fits
+/// in [`MAX_RIGHT_SHARE`] of the width, otherwise below, wrapped into as many rows as needed.
+pub fn legend_placement(p: &Panel, w: u32, _h: u32) -> LegendPlacement {
+    let entries = p.legend_entries();
+    if entries.is_empty() {
+        return LegendPlacement::None;
+    }
+    let widest = entries
+        .iter()
+        .map(|s| entry_width(&s.label))
+        .max()
+        .unwrap_or(0);
+    // Box: 6 px inset + the entry + 12 px padding; 8 px to the cell's edge.
+    let band = (widest + 26) as u32;
+    if f64::from(band) <= MAX_RIGHT_SHARE * f64::from(w) {
+        LegendPlacement::Right(band)
+    } else {
+        let rows = below_rows(&entries, w as i32 - 16);
+        LegendPlacement::Below((rows.len() as i32 * LEGEND_ROW + 14) as u32)
+    }
+}
+
+fn entry_width(label: &str) -> i32 {
+    SWATCH + 8 + text_width_px(label, LEGEND_FONT) + 10
+}
+
+/// Entries of a below-legend grouped into rows that fit `width` px.
+fn below_rows<'a>(entries: &[&'a Series], width: i32) -> Vec<Vec<&'a Series>> {
+    let mut rows: Vec<Vec<&Series>> = Vec::new();
+    let mut used = 0;
+    for s in entries {
+        let w = entry_width(&s.label) + 12;
+        match rows.last_mut() {
+            Some(r) if used + w <= width => {
+                r.push(s);
+                used += w;
+            }
+            _ => {
+                rows.push(vec![s]);
+                used = w;
+            }
+        }
+    }
+    rows
+}
+
+/// A length unit for display: its name and the factor from metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LengthUnit {
+    /// Symbol, e.g. `"µm"`.
+    pub symbol: &'static str,
+    /// Display value per metre, e.g. `1e6`.
+    pub per_m: f64,
+}
+
+/// The unit that shows `max_abs_m` (the largest |value|, m) with 1 to 999 before the point:
+/// m from 1 m, mm from 1 mm, µm from 1 µm, nm below (and for zero or non-finite input, µm).
+pub fn length_unit(max_abs_m: f64) -> LengthUnit {
+    let a = max_abs_m.abs();
+    let (symbol, per_m) = if !a.is_finite() || a == 0.0 {
+        ("µm", 1e6)
+    } else if a >= 1.0 {
+        ("m", 1.0)
+    } else if a >= 1e-3 {
+        ("mm", 1e3)
+    } else if a >= 1e-6 {
+        ("µm", 1e6)
+    } else {
+        ("nm", 1e9)
+    };
+    LengthUnit { symbol, per_m }
 }
 
 impl Figure {
+    /// A figure with no notes.
+    pub fn new(
+        name: impl Into<String>,
+        title: impl Into<String>,
+        panels: Vec<Panel>,
+        columns: usize,
+        panel_px: (u32, u32),
+    ) -> Self {
+        Self {
+            name: name.into(),
+            title: title.into(),
+            panels,
+            columns,
+            panel_px,
+            notes: Vec::new(),
+        }
+    }
+
+    /// The same figure with a note line under the panels.
+    pub fn note(mut self, line: impl Into<String>) -> Self {
+        self.notes.push(line.into());
+        self
+    }
+
     /// Overall size in pixels.
     pub fn size_px(&self) -> (u32, u32) {
         let cols = self.columns.max(1);
         let rows = self.panels.len().div_ceil(cols).max(1);
+        let notes = if self.notes.is_empty() {
+            0
+        } else {
+            NOTE_PX * self.notes.len() as u32 + 10
+        };
         (
-            self.panel_px.0 * cols as u32,
-            self.panel_px.1 * rows as u32 + TITLE_PX,
+            self.panel_px.0.max(1) * cols as u32,
+            self.panel_px.1.max(1) * rows as u32 + TITLE_PX + notes,
         )
     }
 
     /// Renders to an SVG document.
     pub fn to_svg(&self) -> Result<String> {
+        Ok(self.to_svg_with_layout()?.0)
+    }
+
+    /// Renders to an SVG document and reports where each panel's parts were drawn.
+    pub fn to_svg_with_layout(&self) -> Result<(String, Vec<PanelLayout>)> {
         register_fonts();
         let mut s = String::new();
+        let layout;
         {
             let root = SVGBackend::with_string(&mut s, self.size_px()).into_drawing_area();
-            self.draw(&root)?;
+            layout = self.draw(&root)?;
             root.present()
                 .map_err(|e| anyhow!("SVG rendering failed: {e}"))?;
         }
-        Ok(s)
+        Ok((s, layout))
     }
 
-    /// Renders to a PNG file.
-    pub fn write_png(&self, path: &Path) -> Result<()> {
-        register_fonts();
-        let root = BitMapBackend::new(path, self.size_px()).into_drawing_area();
-        self.draw(&root)?;
-        root.present()
-            .map_err(|e| anyhow!("PNG rendering of {} failed: {e}", path.display()))?;
-        Ok(())
+    /// Renders to PNG bytes: the SVG of [`Figure::to_svg`] rasterised by [`svg_to_png`].
+    pub fn to_png(&self) -> Result<Vec<u8>> {
+        svg_to_png(&self.to_svg()?).map_err(|e| anyhow!("{}: {e}", self.name))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+    /// Renders to a PNG file (see [`Figure::to_png`]).
+    pub fn write_png(&self, path: &std::path::Path) -> Result<()> {
+        let png = self.to_png()?;
+        std::fs::write(path, png).map_err(|e| anyhow!("writing {}: {e}", path.display()))
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Vec<PanelLayout>> {
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing {}: {e}", self.name);
         root.fill(&WHITE).map_err(err)?;
         let (w, _) = self.size_px();
-        let (top, body) = root.split_vertically(TITLE_PX);
+        let (top, rest) = root.split_vertically(TITLE_PX);
         top.draw(&Text::new(
             self.title.clone(),
             (w as i32 / 2, 8),
@@ -189,28 +448,75 @@ impl Figure {
         .map_err(err)?;
         let cols = self.columns.max(1);
         let rows = self.panels.len().div_ceil(cols).max(1);
-        let areas = body.split_evenly((rows, cols));
-        for (panel, area) in self.panels.iter().zip(areas.iter()) {
-            draw_panel(area, panel).map_err(|e| anyhow!("{}: {e}", self.name))?;
+        let grid_h = self.panel_px.1.max(1) * rows as u32;
+        let (body, notes) = rest.split_vertically(grid_h);
+        for (i, n) in self.notes.iter().enumerate() {
+            notes
+                .draw(&Text::new(
+                    n.clone(),
+                    (12, 6 + i as i32 * NOTE_PX as i32),
+                    ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
+                ))
+                .map_err(err)?;
         }
-        Ok(())
+        let areas = body.split_evenly((rows, cols));
+        let mut out = Vec::with_capacity(self.panels.len());
+        for (panel, area) in self.panels.iter().zip(areas.iter()) {
+            out.push(draw_panel(area, panel).map_err(|e| anyhow!("{}: {e}", self.name))?);
+        }
+        Ok(out)
     }
 }
 
-/// Height of the figure title band, px.
-const TITLE_PX: u32 = 40;
+/// Rasterises an SVG document to PNG bytes with resvg: anti-aliased, its `sans-serif` text set
+/// in the embedded DejaVu Sans (no system font is looked up).
+pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
+    use resvg::{tiny_skia, usvg};
+    let mut opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        ..usvg::Options::default()
+    };
+    {
+        let db = opt.fontdb_mut();
+        db.load_font_data(DEJAVU_SANS.to_vec());
+        db.set_sans_serif_family("DejaVu Sans");
+    }
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| anyhow!("parsing the SVG: {e}"))?;
+    let size = tree.size().to_int_size();
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| {
+        anyhow!(
+            "empty or oversized image {}×{}",
+            size.width(),
+            size.height()
+        )
+    })?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::identity(),
+        &mut pixmap.as_mut(),
+    );
+    pixmap
+        .encode_png()
+        .map_err(|e| anyhow!("encoding the PNG: {e}"))
+}
 
-fn data_ranges(p: &Panel) -> (Range<f64>, Range<f64>) {
+fn valid_range(r: Option<(f64, f64)>) -> Option<(f64, f64)> {
+    r.filter(|(a, b)| a.is_finite() && b.is_finite() && a < b)
+}
+
+/// The ranges a panel is drawn with, in display units (`k` = display units per series unit).
+fn data_ranges(p: &Panel, k: f64) -> (Range<f64>, Range<f64>) {
     let mut xr = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut yr = (f64::INFINITY, f64::NEG_INFINITY);
     for s in &p.series {
         for &(x, y) in &s.points {
-            if !x.is_finite() || !y.is_finite() || (p.log_y && y <= 0.0) {
-                continue;
+            if x.is_finite() && y.is_finite() && (!p.log_y || y > 0.0) {
+                xr = (xr.0.min(x), xr.1.max(x));
             }
-            xr = (xr.0.min(x), xr.1.max(x));
-            yr = (yr.0.min(y), yr.1.max(y));
         }
+    }
+    if let Some(r) = valid_range(p.x_range) {
+        xr = r;
     }
     if !xr.0.is_finite() {
         xr = (0.0, 1.0);
@@ -218,9 +524,20 @@ fn data_ranges(p: &Panel) -> (Range<f64>, Range<f64>) {
     if xr.1 <= xr.0 {
         xr.1 = xr.0 + 1.0;
     }
-    if !yr.0.is_finite() {
-        yr = if p.log_y { (1.0, 10.0) } else { (-1.0, 1.0) };
+    if let Some((a, b)) = valid_range(p.y_range) {
+        let (a, b) = (a * k, b * k);
+        if !p.log_y {
+            return (xr.0..xr.1, a..b);
+        }
+        if a > 0.0 {
+            return (xr.0..xr.1, a..b);
+        }
     }
+    let yr = match p.y_extent() {
+        Some((a, b)) => (a * k, b * k),
+        None if p.log_y => (1.0, 10.0),
+        None => (-1.0, 1.0),
+    };
     let yr = if p.log_y {
         let (lo, hi) = if yr.1 <= yr.0 * 1.01 {
             (yr.0 / 2.0, yr.1 * 2.0)
@@ -247,7 +564,7 @@ pub fn tick(v: f64) -> String {
     }
     let a = v.abs();
     if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.1e}");
+        return sci(v);
     }
     let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
     let s = format!("{v:.decimals$}");
@@ -258,60 +575,229 @@ pub fn tick(v: f64) -> String {
     }
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<()> {
-    let (xr, yr) = data_ranges(p);
-    let mut b = ChartBuilder::on(area);
+/// Scientific notation without noise: `1e-4`, `2.5e3`.
+pub fn sci(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let s = format!("{v:.1e}");
+    match s.split_once('e') {
+        Some((m, e)) => {
+            let m = m.trim_end_matches('0').trim_end_matches('.');
+            format!("{m}e{e}")
+        }
+        None => s,
+    }
+}
+
+/// True when a log axis over `[lo, hi]` writes its ticks in scientific notation: when any
+/// decade it spans lies outside `[0.01, 10 000]`, so every label of the axis has one style.
+pub fn log_ticks_scientific(lo: f64, hi: f64) -> bool {
+    !(lo >= 0.01 && hi <= 1e4)
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<PanelLayout> {
+    let (w, h) = area.dim_in_pixel();
+    let (ax0, ay0) = area.get_base_pixel();
+    let cell = Rect {
+        x0: ax0,
+        y0: ay0,
+        x1: ax0 + w as i32,
+        y1: ay0 + h as i32,
+    };
+    let unit = p.length.then(|| {
+        let m = p.y_extent().map_or(0.0, |(a, b)| a.abs().max(b.abs()));
+        length_unit(m)
+    });
+    let k = unit.map_or(1.0, |u| u.per_m);
+    let y_label = match unit {
+        Some(u) if p.log_y => format!("{} ({}, log)", p.y_label, u.symbol),
+        Some(u) => format!("{} ({})", p.y_label, u.symbol),
+        None => p.y_label.clone(),
+    };
+    let placement = legend_placement(p, w, h);
+    let (chart_area, legend_area) = match placement {
+        LegendPlacement::None => (area.clone(), None),
+        LegendPlacement::Right(b) => {
+            let (a, l) = area.split_horizontally(w.saturating_sub(b));
+            (a, Some(l))
+        }
+        LegendPlacement::Below(b) => {
+            let (a, l) = area.split_vertically(h.saturating_sub(b));
+            (a, Some(l))
+        }
+    };
+    let (xr, yr) = data_ranges(p, k);
+    let x_range = (xr.start, xr.end);
+    let mut b = ChartBuilder::on(&chart_area);
     b.caption(&p.title, ("sans-serif", 17))
         .margin(8)
         .margin_right(18)
         .x_label_area_size(42)
         .y_label_area_size(78);
-    if p.log_y {
+    let plot = if p.log_y {
+        let sci_ticks = log_ticks_scientific(yr.start, yr.end);
         let chart = b
             .build_cartesian_2d(xr, yr.log_scale())
             .map_err(|e| anyhow!("{e}"))?;
-        finish_chart(chart, p)
+        finish_chart(chart, p, k, &y_label, sci_ticks)?
     } else {
         let chart = b.build_cartesian_2d(xr, yr).map_err(|e| anyhow!("{e}"))?;
-        finish_chart(chart, p)
+        finish_chart(chart, p, k, &y_label, false)?
+    };
+    let legend = match legend_area {
+        Some(la) => Some(draw_legend(&la, p, placement, &plot)?),
+        None => None,
+    };
+    Ok(PanelLayout {
+        cell,
+        plot,
+        legend,
+        x_range,
+        y_label,
+    })
+}
+
+fn stroke(color: RGBColor, width: u32) -> ShapeStyle {
+    ShapeStyle::from(&color).stroke_width(width)
+}
+
+/// Draws the legend box in its band; returns its rectangle in figure pixels.
+fn draw_legend<DB: DrawingBackend>(
+    la: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    placement: LegendPlacement,
+    plot: &Rect,
+) -> Result<Rect> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("legend: {e}");
+    let entries = p.legend_entries();
+    let (bx, by) = la.get_base_pixel();
+    let (lw, _) = la.dim_in_pixel();
+    // Rows of entries, and the box's top-left corner in band coordinates.
+    let (rows, x0, y0) = match placement {
+        LegendPlacement::Right(_) => (
+            entries.iter().map(|s| vec![*s]).collect::<Vec<_>>(),
+            6,
+            (plot.y0 - by).max(0),
+        ),
+        _ => (below_rows(&entries, lw as i32 - 16), 8, 4),
+    };
+    let width = rows
+        .iter()
+        .map(|r| r.iter().map(|s| entry_width(&s.label) + 12).sum::<i32>())
+        .max()
+        .unwrap_or(0);
+    let height = rows.len() as i32 * LEGEND_ROW + 8;
+    let boxr = [(x0, y0), (x0 + width, y0 + height)];
+    la.draw(&Rectangle::new(boxr, WHITE.filled()))
+        .map_err(err)?;
+    la.draw(&Rectangle::new(boxr, RGBColor(170, 170, 170)))
+        .map_err(err)?;
+    for (ri, row) in rows.iter().enumerate() {
+        let cy = y0 + 4 + ri as i32 * LEGEND_ROW + LEGEND_ROW / 2;
+        let mut cx = x0 + 8;
+        for s in row {
+            let st = stroke(s.color, s.width.max(2));
+            match s.dash {
+                Dash::Solid => la
+                    .draw(&PathElement::new(vec![(cx, cy), (cx + SWATCH, cy)], st))
+                    .map_err(err)?,
+                Dash::Dashed => {
+                    // The same 8-on/5-off pattern as the curve.
+                    let mut a = cx;
+                    while a < cx + SWATCH {
+                        let b = (a + 8).min(cx + SWATCH);
+                        la.draw(&PathElement::new(vec![(a, cy), (b, cy)], st))
+                            .map_err(err)?;
+                        a += 13;
+                    }
+                }
+            }
+            la.draw(&Text::new(
+                s.label.clone(),
+                (cx + SWATCH + 8, cy),
+                ("sans-serif", LEGEND_FONT)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(text_anchor::Pos::new(
+                        text_anchor::HPos::Left,
+                        text_anchor::VPos::Center,
+                    )),
+            ))
+            .map_err(err)?;
+            cx += entry_width(&s.label) + 12;
+        }
     }
+    Ok(Rect {
+        x0: bx + x0,
+        y0: by + y0,
+        x1: bx + x0 + width,
+        y1: by + y0 + height,
+    })
 }
 
 fn finish_chart<'a, DB, Y>(
     mut chart: ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>,
     p: &Panel,
-) -> Result<()>
+    k: f64,
+    y_label: &str,
+    sci_ticks: bool,
+) -> Result<Rect>
 where
     DB: DrawingBackend + 'a,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
+    let y_fmt = |v: &f64| if sci_ticks { sci(*v) } else { tick(*v) };
     chart
         .configure_mesh()
         .x_desc(p.x_label.as_str())
-        .y_desc(p.y_label.as_str())
+        .y_desc(y_label)
         .x_labels(8)
         .y_labels(6)
         .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&y_fmt)
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 15))
         .light_line_style(RGBColor(246, 246, 246))
         .bold_line_style(RGBColor(205, 205, 205))
         .draw()
         .map_err(err)?;
-    let mut labelled = false;
+    let (yr0, yr1) = {
+        let r = chart.y_range();
+        (r.start, r.end)
+    };
+    for (x, label) in &p.markers {
+        if !x.is_finite() {
+            continue;
+        }
+        let st = stroke(RGBColor(120, 120, 120), 1);
+        chart
+            .draw_series(DashedLineSeries::new(vec![(*x, yr0), (*x, yr1)], 4, 4, st))
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.clone(),
+                (*x, yr1),
+                ("sans-serif", 13)
+                    .into_font()
+                    .color(&RGBColor(80, 80, 80))
+                    .pos(text_anchor::Pos::new(
+                        text_anchor::HPos::Left,
+                        text_anchor::VPos::Top,
+                    )),
+            )))
+            .map_err(err)?;
+    }
     for s in &p.series {
         let pts: Vec<(f64, f64)> = s
             .points
             .iter()
-            .copied()
+            .map(|&(x, y)| (x, y * k))
             .filter(|(x, y)| x.is_finite() && y.is_finite() && (!p.log_y || *y > 0.0))
             .collect();
-        let style = ShapeStyle::from(&s.color).stroke_width(s.width);
-        let color = s.color;
-        let width = s.width;
-        let anno = match s.dash {
+        let style = stroke(s.color, s.width);
+        match s.dash {
             Dash::Solid => chart
                 .draw_series(LineSeries::new(pts, style))
                 .map_err(err)?,
@@ -319,27 +805,14 @@ where
                 .draw_series(DashedLineSeries::new(pts, 8, 5, style))
                 .map_err(err)?,
         };
-        if !s.label.is_empty() {
-            labelled = true;
-            anno.label(s.label.as_str()).legend(move |(x, y)| {
-                PathElement::new(
-                    vec![(x, y), (x + 22, y)],
-                    ShapeStyle::from(&color).stroke_width(width.max(2)),
-                )
-            });
-        }
     }
-    if labelled {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.7))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(err)?;
-    }
-    Ok(())
+    let (xs, ys) = chart.plotting_area().get_pixel_range();
+    Ok(Rect {
+        x0: xs.start,
+        y0: ys.start,
+        x1: xs.end,
+        y1: ys.end,
+    })
 }
 
 /// Reduces `(x, y)` to at most about `2·buckets` points: for each of `buckets` equal slices of
@@ -377,20 +850,28 @@ pub fn decimate_minmax(x: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> 
     out
 }
 
-/// The running maximum of `|y|` over consecutive windows of `window` samples, as a step-free
-/// curve `(window centre time, max |y|)`: an error's envelope, for log-scale comparisons.
+/// The maximum of `|y|` over consecutive windows of `window` samples, as a curve
+/// `(window centre time, max |y|)`: an error's envelope, for log-scale comparisons. A partial
+/// last window is replaced by the full window ending at the last sample, so the curve does not
+/// dip at the end merely because its last window holds fewer samples.
 pub fn envelope(x: &[f64], y: &[f64], window: usize) -> Vec<(f64, f64)> {
-    let w = window.max(1);
-    x.chunks(w)
-        .zip(y.chunks(w))
-        .map(|(xs, ys)| {
+    let n = x.len().min(y.len());
+    let w = window.max(1).min(n.max(1));
+    let mut starts: Vec<usize> = (0..n / w).map(|i| i * w).collect();
+    if n % w != 0 && n >= w {
+        starts.push(n - w);
+    }
+    starts
+        .into_iter()
+        .map(|i0| {
+            let ys = &y[i0..i0 + w];
             let m = ys.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            (xs[xs.len() / 2], m)
+            (x[i0 + w / 2], m)
         })
         .collect()
 }
 
-/// Scales a slice by `k` (for unit conversion to µm, mm).
+/// Scales a slice by `k` (for unit conversion).
 pub fn scaled(v: &[f64], k: f64) -> Vec<f64> {
     v.iter().map(|x| x * k).collect()
 }
@@ -398,6 +879,25 @@ pub fn scaled(v: &[f64], k: f64) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const BLUE: RGBColor = RGBColor(31, 119, 180);
+
+    /// The trimmed contents of the SVG's `<text>` elements.
+    fn texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let a = t.find('>')?;
+                let b = t.find("</text>")?;
+                Some(t[a + 1..b].trim().to_string())
+            })
+            .collect()
+    }
+
+    fn has(svg: &str, s: &str) -> bool {
+        texts(svg).iter().any(|t| t == s)
+    }
+    const ORANGE: RGBColor = RGBColor(255, 127, 14);
 
     #[test]
     fn decimation_keeps_extremes() {
@@ -416,19 +916,161 @@ mod tests {
         assert_eq!(tick(1500.0), "1500");
         assert_eq!(tick(-12.5), "-12.5");
         assert_eq!(tick(2.5e-6), "2.5e-6");
+        assert_eq!(sci(1e-4), "1e-4");
+        assert_eq!(sci(100.0), "1e2");
+        assert_eq!(sci(2.5e3), "2.5e3");
+    }
+
+    #[test]
+    fn log_axis_ticks_have_one_style() {
+        // The Lyapunov panel's mix `100, 1, 0.01, 1.0e-4`: one axis, one style.
+        assert!(log_ticks_scientific(1e-5, 300.0));
+        assert!(!log_ticks_scientific(0.02, 5000.0));
+        let labels: Vec<String> = [100.0, 1.0, 0.01, 1e-4].iter().map(|v| sci(*v)).collect();
+        assert_eq!(labels, ["1e2", "1e0", "1e-2", "1e-4"]);
+        let fig = Figure::new(
+            "log",
+            "log",
+            vec![Panel::new("V", "t (s)", "V (J)").log().with(Series::line(
+                "",
+                BLUE,
+                vec![(0.0, 1e-5), (1.0, 300.0)],
+            ))],
+            1,
+            (500, 300),
+        );
+        let svg = fig.to_svg().unwrap();
+        let t = texts(&svg);
+        assert!(has(&svg, "1e-3") && has(&svg, "1e1"), "{t:?}");
+        assert!(
+            !has(&svg, "10") && !has(&svg, "0.001") && !has(&svg, "0.1"),
+            "{t:?}"
+        );
+    }
+
+    #[test]
+    fn length_unit_follows_the_data() {
+        assert_eq!(length_unit(46e-3).symbol, "mm"); // the chirp run's 46 000 µm
+        assert_eq!(length_unit(2.5e-4).symbol, "µm");
+        assert_eq!(length_unit(3e-6).symbol, "µm");
+        assert_eq!(length_unit(5e-10).symbol, "nm");
+        assert_eq!(length_unit(2.0).symbol, "m");
+        assert_eq!(length_unit(-0.5).symbol, "mm");
+        assert_eq!(length_unit(f64::NAN).symbol, "µm");
+        let fig = Figure::new(
+            "u",
+            "u",
+            vec![Panel::new("e_x", "t (s)", "e_x")
+                .length()
+                .with(Series::line("", BLUE, vec![(0.0, 0.0), (1.0, 0.046)]))],
+            1,
+            (500, 300),
+        );
+        let (svg, lay) = fig.to_svg_with_layout().unwrap();
+        assert_eq!(lay[0].y_label, "e_x (mm)");
+        assert!(svg.contains("e_x (mm)"));
+        // 46 mm is drawn as 46, not 46 000 or 0.046.
+        assert!(has(&svg, "40"), "{:?}", texts(&svg));
+        assert!(!has(&svg, "40000"));
+    }
+
+    #[test]
+    fn time_axes_are_fixed_to_the_run() {
+        // Data from 0.3 s to 19.2 s on an axis fixed to [0, 20]: both ends are ticks.
+        let pts: Vec<(f64, f64)> = (3..=192).map(|i| (i as f64 * 0.1, 1.0)).collect();
+        let fig = Figure::new(
+            "t",
+            "t",
+            vec![Panel::new("a", "t (s)", "y")
+                .x_fixed(0.0, 20.0)
+                .with(Series::line("", BLUE, pts))],
+            1,
+            (600, 300),
+        );
+        let (svg, lay) = fig.to_svg_with_layout().unwrap();
+        assert_eq!(lay[0].x_range, (0.0, 20.0));
+        assert!(has(&svg, "0") && has(&svg, "20"), "{:?}", texts(&svg));
+        // An invalid fixed range falls back to the data.
+        let p = Panel::new("a", "t", "y")
+            .x_fixed(5.0, 5.0)
+            .with(Series::line("", BLUE, vec![(1.0, 0.0), (2.0, 1.0)]));
+        assert_eq!(data_ranges(&p, 1.0).0, 1.0..2.0);
+    }
+
+    #[test]
+    fn envelope_has_no_partial_last_bucket() {
+        // 20 s at 0.5 ms, windows of 0.3 s: 40 001 samples, not a multiple of 600.
+        let x: Vec<f64> = (0..=40_000).map(|i| i as f64 * 5e-4).collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|t| (2.0 * std::f64::consts::PI * 5.0 * t).sin())
+            .collect();
+        let e = envelope(&x, &y, 600);
+        assert!(e.iter().all(|p| p.1 > 0.99), "{:?}", e.last());
+        assert!((e.last().unwrap().0 - 19.85).abs() < 0.01);
+        assert!(e.windows(2).all(|w| w[0].0 < w[1].0));
+        assert!(envelope(&[], &[], 10).is_empty());
+        assert_eq!(envelope(&[0.0, 1.0], &[1.0, -3.0], 10), vec![(1.0, 3.0)]);
+    }
+
+    fn two_series_panel(label_a: &str, label_b: &str) -> Panel {
+        Panel::new("errors", "t (s)", "e_s")
+            .length()
+            .x_fixed(0.0, 1.0)
+            .with(Series::line(label_a, BLUE, vec![(0.0, 1e-6), (1.0, -1e-6)]))
+            .with(Series::dashed(
+                label_b,
+                ORANGE,
+                vec![(0.0, -2e-6), (1.0, 2e-6)],
+            ))
+    }
+
+    #[test]
+    fn legends_sit_outside_the_data() {
+        let long = "Theorem 1: e^(−λt)V(0) + (ε/λ)(1 − e^(−λt)) with the smallest λ";
+        let fig = Figure::new(
+            "leg",
+            "legends",
+            vec![
+                two_series_panel("PD", "CCC"),
+                two_series_panel("V(t)", long),
+                Panel::new("one", "t (s)", "y").with(Series::line("only", BLUE, vec![(0.0, 1.0)])),
+            ],
+            1,
+            (900, 320),
+        );
+        let (svg, lay) = fig.to_svg_with_layout().unwrap();
+        let (w, h) = fig.size_px();
+        let whole = Rect {
+            x0: 0,
+            y0: 0,
+            x1: w as i32,
+            y1: h as i32,
+        };
+        for l in &lay[..2] {
+            let lg = l.legend.expect("two labelled series get a legend");
+            assert!(!lg.overlaps(&l.plot), "{lg:?} covers {:?}", l.plot);
+            assert!(l.cell.contains(&lg), "{lg:?} outside {:?}", l.cell);
+            assert!(whole.contains(&lg));
+        }
+        // Short labels go to the right, a long one below.
+        assert!(lay[0].legend.unwrap().x0 >= lay[0].plot.x1);
+        assert!(lay[1].legend.unwrap().y0 >= lay[1].plot.y1);
+        // No one-entry legend.
+        assert!(lay[2].legend.is_none());
+        // Dashed series get a dashed swatch: several short path pieces in the orange.
+        let orange_paths = svg.matches("stroke=\"#FF7F0E\"").count();
+        assert!(orange_paths >= 3, "{orange_paths}");
+        assert!(has(&svg, "CCC") && has(&svg, "PD"));
     }
 
     #[test]
     fn renders_svg_and_png_with_text() {
-        let fig = Figure {
-            name: "t".into(),
-            title: "A test figure".into(),
-            panels: vec![
-                Panel::new("errors", "t (s)", "e_s (µm)").with(Series::line(
-                    "PD",
-                    RGBColor(31, 119, 180),
-                    vec![(0.0, 1.0), (1.0, -1.0)],
-                )),
+        let fig = Figure::new(
+            "t",
+            "A test figure",
+            vec![
+                two_series_panel("PD", "CCC"),
                 Panel::new("log", "t (s)", "|e| (µm)")
                     .log()
                     .with(Series::dashed(
@@ -437,15 +1079,36 @@ mod tests {
                         vec![(0.0, 1.0), (1.0, 100.0)],
                     )),
             ],
-            columns: 1,
-            panel_px: (400, 250),
-        };
+            1,
+            (400, 250),
+        )
+        .note("a note under the panels");
         let svg = fig.to_svg().unwrap();
         assert!(svg.contains("<svg") && svg.contains("e_s (µm)") && svg.contains("PD"));
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("t.png");
-        fig.write_png(&p).unwrap();
-        let bytes = std::fs::read(&p).unwrap();
-        assert_eq!(&bytes[1..4], b"PNG");
+        assert!(svg.contains("a note under the panels"));
+        let png = fig.to_png().unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        // Same size as the SVG, anti-aliased (grey levels beyond the few line colours), and
+        // with text drawn (the title row is not blank).
+        let (w, h) = fig.size_px();
+        assert_eq!(
+            &png[16..24],
+            &[&w.to_be_bytes()[..], &h.to_be_bytes()[..]].concat()[..]
+        );
+        let img = {
+            use resvg::tiny_skia::Pixmap;
+            Pixmap::decode_png(&png).unwrap()
+        };
+        let px = img.pixels();
+        let title_dark = (0..40 * w as usize).filter(|&i| px[i].red() < 128).count();
+        assert!(title_dark > 50, "{title_dark}");
+        let mut greys = std::collections::BTreeSet::new();
+        for p in px {
+            if p.red() == p.green() && p.green() == p.blue() {
+                greys.insert(p.red());
+            }
+        }
+        assert!(greys.len() > 30, "{}", greys.len());
+        assert!(svg_to_png("not an svg").is_err());
     }
 }

@@ -106,8 +106,14 @@ impl ControllerSpec {
             }
             Self::OpenLoop(o) => match o {
                 OpenLoop::Profiles(p) => vec![
-                    ("motor 1 force".into(), format!("{:?}", p[0])),
-                    ("motor 2 force".into(), format!("{:?}", p[1])),
+                    (
+                        "motor 1 force".into(),
+                        crate::describe::force_profile(&p[0]),
+                    ),
+                    (
+                        "motor 2 force".into(),
+                        crate::describe::force_profile(&p[1]),
+                    ),
                 ],
                 OpenLoop::Table(t) => vec![("force table rows".into(), t.len().to_string())],
             },
