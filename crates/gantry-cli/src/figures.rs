@@ -334,13 +334,12 @@ fn coincide(a: &[(f64, f64)], b: &[(f64, f64)]) -> bool {
         .all(|&(x, y)| value_at(b, x).is_some_and(|v| (v - y).abs() <= COINCIDE * peak))
 }
 
+/// A labelled curve: `(label, colour, points)`.
+type Curve = (String, RGBColor, Vec<(f64, f64)>);
+
 /// Adds `(label, colour, points)` curves to `p`; one that coincides with an earlier curve is
 /// drawn dashed on top and says so in its label. Returns the coincidences, for a note.
-fn add_distinct(
-    mut p: Panel,
-    curves: Vec<(String, RGBColor, Vec<(f64, f64)>)>,
-    width: u32,
-) -> (Panel, Vec<(String, String)>) {
+fn add_distinct(mut p: Panel, curves: Vec<Curve>, width: u32) -> (Panel, Vec<(String, String)>) {
     let mut same = Vec::new();
     let mut drawn: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for (label, color, points) in curves {
@@ -440,27 +439,47 @@ pub fn comparison(runs: &[&RunResult], name: &str, title: &str) -> Figure {
     f
 }
 
-/// Whether an estimate has settled: `None` when it has, else why not.
-fn not_converged(y: &[f64], t: &[f64], lo: f64, hi: f64) -> Option<&'static str> {
+/// Whether an estimate has settled: `None` when it has, else why not. Over the last 10 % of
+/// the run it must not end at a bound (within 0.2 % of the bound range), not drift (its mean
+/// differs from the preceding 10 %'s by more than 1 % of the bound range) and not swing over
+/// more than 20 % of the bound range.
+fn not_converged(y: &[f64], t: &[f64], lo: f64, hi: f64) -> Option<String> {
     let (Some(&last), Some(&t_end)) = (y.last(), t.last()) else {
         return None;
     };
     let span = (hi - lo).abs().max(f64::MIN_POSITIVE);
     if (last - lo).abs() <= 0.002 * span {
-        return Some("at its lower bound");
+        return Some("ends at its lower bound".into());
     }
     if (hi - last).abs() <= 0.002 * span {
-        return Some("at its upper bound");
+        return Some("ends at its upper bound".into());
     }
-    let i = t.partition_point(|&s| s < 0.9 * t_end);
-    let tail = &y[i.min(y.len() - 1)..];
+    let n = y.len().min(t.len());
+    let i9 = t[..n].partition_point(|&s| s < 0.9 * t_end).min(n - 1);
+    let i8 = t[..n].partition_point(|&s| s < 0.8 * t_end).min(i9);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let tail = &y[i9..n];
     let (mn, mx) = tail
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(*v), b.max(*v))
         });
-    let scale = last.abs().max(0.01 * span);
-    (mx - mn > 0.01 * scale).then_some("still moving over the last 10 %")
+    if mx - mn > 0.2 * span {
+        return Some(format!(
+            "swings over {:.0} % of its bound range",
+            100.0 * (mx - mn) / span
+        ));
+    }
+    if i8 < i9 {
+        let drift = mean(tail) - mean(&y[i8..i9]);
+        if drift.abs() > 0.01 * span {
+            return Some(format!(
+                "still drifting ({:+.1} % of its bound range over the last 10 %)",
+                100.0 * drift / span
+            ));
+        }
+    }
+    None
 }
 
 /// Parameter estimates `ξ̂(t)` against the plant's true values and the bounds `[ξmin, ξmax]`,
@@ -486,7 +505,7 @@ pub fn estimates(r: &RunResult, name: &str, title: &str) -> Option<Figure> {
             let y: Vec<f64> = tr.xi_hat[..n].iter().map(|x| x[j]).collect();
             let flag = not_converged(&y, t, lo[j], hi[j]);
             let mut title = format!("{} ({})", XI_NAMES[j], XI_UNITS[j]);
-            if let Some(why) = flag {
+            if let Some(why) = &flag {
                 title.push_str(" — NOT CONVERGED");
                 flagged.push(format!("{} {why}", XI_NAMES[j]));
             }
@@ -661,18 +680,25 @@ mod tests {
 
     #[test]
     fn convergence_flag() {
-        let t: Vec<f64> = (0..=100).map(|i| i as f64 * 0.2).collect();
-        let settled: Vec<f64> = t.iter().map(|s| 5.0 + 2.0 * (-s).exp()).collect();
+        let t: Vec<f64> = (0..=1000).map(|i| i as f64 * 0.02).collect();
+        // Settled, with a small ripple: converged.
+        let settled: Vec<f64> = t
+            .iter()
+            .map(|s| 5.0 + 2.0 * (-s).exp() + 0.05 * (10.0 * s).sin())
+            .collect();
         assert_eq!(not_converged(&settled, &t, 0.0, 10.0), None);
         let ramp: Vec<f64> = t.iter().map(|s| 1.0 + 0.2 * s).collect();
-        assert_eq!(
-            not_converged(&ramp, &t, 0.0, 10.0),
-            Some("still moving over the last 10 %")
-        );
+        assert!(not_converged(&ramp, &t, 0.0, 10.0)
+            .unwrap()
+            .starts_with("still drifting (+4.0 %"));
+        let swing: Vec<f64> = t.iter().map(|s| 5.0 + 3.0 * (10.0 * s).sin()).collect();
+        assert!(not_converged(&swing, &t, 0.0, 10.0)
+            .unwrap()
+            .starts_with("swings over"));
         let at_hi: Vec<f64> = t.iter().map(|s| (5.0 + s).min(10.0)).collect();
         assert_eq!(
-            not_converged(&at_hi, &t, 0.0, 10.0),
-            Some("at its upper bound")
+            not_converged(&at_hi, &t, 0.0, 10.0).as_deref(),
+            Some("ends at its upper bound")
         );
         assert_eq!(not_converged(&[], &[], 0.0, 1.0), None);
     }

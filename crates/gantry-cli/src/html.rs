@@ -329,10 +329,13 @@ fn two_column_table(h: &mut String, head: &str, rows: &[(String, String)]) {
     h.push_str("</table></div>\n");
 }
 
+/// Bench rows and the names of the runs that share them.
+type BenchGroup<'a> = (Vec<(String, String)>, Vec<&'a str>);
+
 fn bench(h: &mut String, runs: &[&RunResult]) {
     h.push_str("<h2 id=\"bench\">Plant and bench</h2>\n");
     // Runs with identical settings share one table.
-    let mut groups: Vec<(Vec<(String, String)>, Vec<&str>)> = Vec::new();
+    let mut groups: Vec<BenchGroup> = Vec::new();
     for r in runs {
         let rows = bench_rows(&r.scenario);
         match groups.iter_mut().find(|(g, _)| *g == rows) {
@@ -367,11 +370,14 @@ fn gains(h: &mut String, runs: &[&RunResult]) {
     );
     let per_run: Vec<Vec<(String, String)>> =
         runs.iter().map(|r| r.scenario.controller_rows()).collect();
+    // The laws' own gains first, in order of appearance; the measurement guard's after them.
     let mut names: Vec<&str> = Vec::new();
-    for rows in &per_run {
-        for (k, _) in rows {
-            if !names.contains(&k.as_str()) {
-                names.push(k);
+    for guard in [false, true] {
+        for rows in &per_run {
+            for (k, _) in rows {
+                if k.starts_with("guard:") == guard && !names.contains(&k.as_str()) {
+                    names.push(k);
+                }
             }
         }
     }
@@ -542,6 +548,8 @@ mod tests {
         assert_eq!(gains.matches("<table>").count(), 1);
         assert_eq!(gains.matches("<th><span class=\"sw\"").count(), 4);
         assert!(gains.contains("<td>kP (N/m)</td>") && gains.contains("<td>ε (W)</td>"));
+        let first_guard = gains.find("<td>guard:").unwrap_or(gains.len());
+        assert!(gains.find("<td>ε (W)</td>").unwrap() < first_guard);
         // Tables scroll in their own box (readable at 800 px).
         assert_eq!(
             h.matches("<table>").count(),

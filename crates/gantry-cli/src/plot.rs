@@ -260,6 +260,8 @@ pub struct PanelLayout {
 const TITLE_PX: u32 = 40;
 /// Height of one note line, px.
 const NOTE_PX: u32 = 20;
+/// Note font size, px.
+const NOTE_FONT: u32 = 14;
 /// Legend font size, px.
 const LEGEND_FONT: u32 = 14;
 /// Legend row height, px.
@@ -384,15 +386,38 @@ impl Figure {
         self
     }
 
+    /// The notes broken into lines that fit the figure's width.
+    pub fn note_lines(&self) -> Vec<String> {
+        let width = self.panel_px.0.max(1) * self.columns.max(1) as u32;
+        let max = (width as i32 - 24).max(100);
+        let mut out = Vec::new();
+        for n in &self.notes {
+            let mut line = String::new();
+            for word in n.split_whitespace() {
+                let cand = if line.is_empty() {
+                    word.to_string()
+                } else {
+                    format!("{line} {word}")
+                };
+                if !line.is_empty() && text_width_px(&cand, NOTE_FONT) > max {
+                    out.push(std::mem::replace(&mut line, word.to_string()));
+                } else {
+                    line = cand;
+                }
+            }
+            if !line.is_empty() {
+                out.push(line);
+            }
+        }
+        out
+    }
+
     /// Overall size in pixels.
     pub fn size_px(&self) -> (u32, u32) {
         let cols = self.columns.max(1);
         let rows = self.panels.len().div_ceil(cols).max(1);
-        let notes = if self.notes.is_empty() {
-            0
-        } else {
-            NOTE_PX * self.notes.len() as u32 + 10
-        };
+        let lines = self.note_lines().len() as u32;
+        let notes = if lines == 0 { 0 } else { NOTE_PX * lines + 10 };
         (
             self.panel_px.0.max(1) * cols as u32,
             self.panel_px.1.max(1) * rows as u32 + TITLE_PX + notes,
@@ -450,12 +475,14 @@ impl Figure {
         let rows = self.panels.len().div_ceil(cols).max(1);
         let grid_h = self.panel_px.1.max(1) * rows as u32;
         let (body, notes) = rest.split_vertically(grid_h);
-        for (i, n) in self.notes.iter().enumerate() {
+        for (i, n) in self.note_lines().into_iter().enumerate() {
             notes
                 .draw(&Text::new(
-                    n.clone(),
+                    n,
                     (12, 6 + i as i32 * NOTE_PX as i32),
-                    ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
+                    ("sans-serif", NOTE_FONT)
+                        .into_font()
+                        .color(&RGBColor(60, 60, 60)),
                 ))
                 .map_err(err)?;
         }
@@ -1086,6 +1113,16 @@ mod tests {
         let svg = fig.to_svg().unwrap();
         assert!(svg.contains("<svg") && svg.contains("e_s (µm)") && svg.contains("PD"));
         assert!(svg.contains("a note under the panels"));
+        let long = fig.clone().note("word ".repeat(200));
+        let lines = long.note_lines();
+        assert!(lines.len() > 3, "{lines:?}");
+        assert!(lines
+            .iter()
+            .all(|l| text_width_px(l, NOTE_FONT) <= 400 - 24));
+        assert_eq!(
+            long.size_px().1,
+            fig.size_px().1 + NOTE_PX * (lines.len() as u32 - 1)
+        );
         let png = fig.to_png().unwrap();
         assert_eq!(&png[1..4], b"PNG");
         // Same size as the SVG, anti-aliased (grey levels beyond the few line colours), and
