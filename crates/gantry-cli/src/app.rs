@@ -384,7 +384,7 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
             r,
             &format!("{stem}_{rf}_{c}"),
             &format!(
-                "{label} on {} — x, e_s, e_x ({cf})",
+                "{label} on {} — e_x, e_s ({cf})",
                 r.scenario.reference_label
             ),
         ));

@@ -62,7 +62,25 @@ pre{background:#f7f7f7;padding:0.8em;overflow-x:auto}\
 .ok{color:#1a7f37;font-weight:bold}.no{color:#b42318;font-weight:bold}\
 .sw{display:inline-block;width:0.9em;height:0.9em;margin-right:0.4em;vertical-align:middle}\
 nav ol{columns:2 22em}nav li{break-inside:avoid}\
-p.top{font-size:0.85em;text-align:right}";
+p.top{font-size:0.85em;text-align:right}figure svg{cursor:zoom-in;touch-action:none}";
+
+/// Offline zoom for the inline figures: the wheel zooms about the pointer, dragging pans,
+/// a double click restores the whole figure. Changes only each SVG's `viewBox`.
+const ZOOM_JS: &str = "document.querySelectorAll('figure svg').forEach(function(s){\
+var w=+s.getAttribute('width'),h=+s.getAttribute('height');if(!w||!h)return;\
+if(!s.getAttribute('viewBox'))s.setAttribute('viewBox','0 0 '+w+' '+h);\
+var v=[0,0,w,h],d=null;function set(){s.setAttribute('viewBox',v.join(' '));}\
+function pt(e){var r=s.getBoundingClientRect();\
+return[v[0]+(e.clientX-r.left)/r.width*v[2],v[1]+(e.clientY-r.top)/r.height*v[3]];}\
+s.addEventListener('wheel',function(e){e.preventDefault();var p=pt(e),k=e.deltaY<0?0.8:1.25;\
+var nw=Math.min(w,v[2]*k),nh=Math.min(h,v[3]*k);\
+v=[p[0]-(p[0]-v[0])*nw/v[2],p[1]-(p[1]-v[1])*nh/v[3],nw,nh];set();},{passive:false});\
+s.addEventListener('pointerdown',function(e){d=[e.clientX,e.clientY];});\
+window.addEventListener('pointerup',function(){d=null;});\
+s.addEventListener('pointermove',function(e){if(!d)return;var r=s.getBoundingClientRect();\
+v[0]-=(e.clientX-d[0])/r.width*v[2];v[1]-=(e.clientY-d[1])/r.height*v[3];\
+d=[e.clientX,e.clientY];set();});\
+s.addEventListener('dblclick',function(){v=[0,0,w,h];set();});});";
 
 /// The report.
 pub fn html(inp: &ReportInput<'_>) -> String {
@@ -77,6 +95,9 @@ pub fn html(inp: &ReportInput<'_>) -> String {
     bench(&mut h, inp.runs);
     gains(&mut h, inp.runs);
     scenarios(&mut h, inp.runs);
+    if !inp.figures.is_empty() {
+        let _ = writeln!(h, "<script>{ZOOM_JS}</script>");
+    }
     h.push_str("</body></html>\n");
     h
 }
@@ -92,7 +113,8 @@ fn head(h: &mut String, inp: &ReportInput<'_>) {
          <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
          <title>{t}</title><style>{STYLE}</style></head><body>\n<h1 id=\"top\">{t}</h1>\n\
          <p>Produced by <code>{c}</code> (gantry {v}). Errors are true plant values; the \
-         figures' files are in <code>figures/</code> beside this page.</p>\n",
+         figures' files are in <code>figures/</code> beside this page; on a figure, the \
+         mouse wheel zooms, dragging pans and a double click restores it.</p>\n",
         t = esc(inp.title),
         c = esc(inp.command),
         v = env!("CARGO_PKG_VERSION"),
@@ -411,15 +433,20 @@ fn scenarios(h: &mut String, runs: &[&RunResult]) {
     h.push_str("<h2 id=\"scenarios\">Scenario files</h2>\n");
     for r in runs {
         let sc = &r.scenario;
+        let formula = describe::trajectory(&sc.sim.reference);
+        let reference = if formula == sc.reference_label {
+            formula
+        } else {
+            format!("{} ({formula})", sc.reference_label)
+        };
         let _ = writeln!(
             h,
-            "<h3>{}</h3><p>{}</p><p>File <code>{}</code>; reference: {} ({}); simulated {} in \
+            "<h3>{}</h3><p>{}</p><p>File <code>{}</code>; reference: {}; simulated {} in \
              {} of wall time.</p>",
             esc(&sc.name),
             esc(&sc.description),
             esc(&sc.file),
-            esc(&sc.reference_label),
-            esc(&describe::trajectory(&sc.sim.reference)),
+            esc(&reference),
             with_unit(r.trace.t_s.last().copied().unwrap_or(0.0), "s"),
             with_unit((r.wall_s * 1e3).round() / 1e3, "s"),
         );
@@ -475,10 +502,13 @@ mod tests {
         }
     }
 
+    /// The page without its style sheet and zoom script (code, not text).
     fn without_style(h: &str) -> String {
-        let a = h.find("<style>").unwrap();
-        let b = h.find("</style>").unwrap();
-        format!("{}{}", &h[..a], &h[b..])
+        let cut = |h: &str, open: &str, close: &str| match (h.find(open), h.find(close)) {
+            (Some(a), Some(b)) if a < b => format!("{}{}", &h[..a], &h[b..]),
+            _ => h.to_string(),
+        };
+        cut(&cut(h, "<style>", "</style>"), "<script>", "</script>")
     }
 
     #[test]
@@ -541,6 +571,7 @@ mod tests {
             assert_eq!(h.matches(&format!("Title of {n}")).count(), 2);
         }
         assert!(!h.contains("<?xml"));
+        assert_eq!(h.matches("<script>").count(), 1, "the offline zoom script");
         // One bench table for four identical benches; one gains table with a column per run.
         assert_eq!(h.matches("<th>plant (true) and bench</th>").count(), 1);
         assert!(h.contains("<p>The same for every run.</p>"));
