@@ -441,7 +441,7 @@ pub fn comparison(runs: &[&RunResult], name: &str, title: &str) -> Figure {
 
 /// Whether an estimate has settled: `None` when it has, else why not. Over the last 10 % of
 /// the run it must not end at a bound (within 0.2 % of the bound range), not drift (its mean
-/// differs from the preceding 10 %'s by more than 1 % of the bound range) and not swing over
+/// differs from the preceding 10 %'s by more than 0.5 % of the bound range) and not swing over
 /// more than 20 % of the bound range.
 fn not_converged(y: &[f64], t: &[f64], lo: f64, hi: f64) -> Option<String> {
     let (Some(&last), Some(&t_end)) = (y.last(), t.last()) else {
@@ -472,7 +472,7 @@ fn not_converged(y: &[f64], t: &[f64], lo: f64, hi: f64) -> Option<String> {
     }
     if i8 < i9 {
         let drift = mean(tail) - mean(&y[i8..i9]);
-        if drift.abs() > 0.01 * span {
+        if drift.abs() > 0.005 * span {
             return Some(format!(
                 "still drifting ({:+.1} % of its bound range over the last 10 %)",
                 100.0 * drift / span
@@ -579,7 +579,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
                     100.0 * within
                 ),
                 "t (s)",
-                "V = ½z1ᵀMz1 + ½z2ᵀMz2 (SI; log)",
+                "V (J, kg·m²; log)",
             )
             .log()
             .x_fixed(t0, t1)
@@ -605,8 +605,8 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
         return None;
     }
     let mut f = Figure::new(name, title, panels, 1, (1000, 330)).note(
-        "Units: z1 in m, z2 in m/s, M in kg: the z2 term is in J, the z1 term in kg·m²; \
-         bound: e^(−λt)V(0) + (ε/λ)(1 − e^(−λt)).",
+        "V = ½z1ᵀMz1 + ½z2ᵀMz2 (Eq. 29) with z1 in m, z2 in m/s, M in kg: the z2 term is in J, \
+         the z1 term in kg·m² (the paper mixes them); bound: e^(−λt)V(0) + (ε/λ)(1 − e^(−λt)).",
     );
     for n in notes {
         f = f.note(n);

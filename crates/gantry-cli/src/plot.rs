@@ -289,7 +289,7 @@ pub enum LegendPlacement {
 }
 
 /// The legend band of `p` in a cell of `w × h` px: to the right when the longest label fits
-/// in [`MAX_RIGHT_SHARE`] of the width, otherwise below, wrapped into as many rows as needed.
+/// in 30 % of the width, otherwise below, wrapped into as many rows as needed.
 pub fn legend_placement(p: &Panel, w: u32, _h: u32) -> LegendPlacement {
     let entries = p.legend_entries();
     if entries.is_empty() {
