@@ -421,7 +421,10 @@ fn gains(h: &mut String, runs: &[&RunResult]) {
                 .iter()
                 .find(|(k, _)| k == n)
                 .map_or("–".to_string(), |(_, v)| gain_value(v));
-            let _ = write!(h, "<td class=\"n\">{}</td>", esc(&v));
+            // Numbers and tuples right-aligned; words (open-loop profiles, flags) as text.
+            let numeric = v.starts_with(|c: char| c.is_ascii_digit() || "-(–".contains(c));
+            let class = if numeric { " class=\"n\"" } else { "" };
+            let _ = write!(h, "<td{class}>{}</td>", esc(&v));
         }
         h.push_str("</tr>\n");
     }
