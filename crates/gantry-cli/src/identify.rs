@@ -317,6 +317,7 @@ fn validation_figure(id: &Identification) -> Result<Figure, CliError> {
         panels,
         columns: 1,
         panel_px: (1000, 280),
+        notes: Vec::new(),
     })
 }
 
@@ -402,6 +403,7 @@ fn bode_figure(common: &Frf, diff: &Frf, id: &Identification, lb_m: f64) -> Figu
         panels,
         columns: 3,
         panel_px: (520, 300),
+        notes: Vec::new(),
     }
 }
 

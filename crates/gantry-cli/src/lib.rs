@@ -9,8 +9,10 @@
 pub mod app;
 pub mod bench;
 pub mod campaign;
+pub mod describe;
 pub mod diag;
 pub mod figures;
+pub mod html;
 pub mod identify;
 pub mod locate;
 pub mod metrics;
