@@ -1,28 +1,34 @@
-//! `update()` allocates nothing: a counting global allocator around the system one (fine here:
+//! `update()` of every controller, the LQG and every observed controller allocates nothing: a counting global allocator around the system one (fine here:
 //! integration tests link `std`; the library itself is `no_std` without `alloc`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use gantry_core::control::{
-    Arscr, ArscrParams, Ccc, CccGains, Controller, MasterSlave, Measurement, Pd, PdGains,
+    Arscr, ArscrParams, Ccc, CccGains, Controller, Lqg, LqgParams, MasterSlave, Measurement,
+    Observed, ObservedParams, Pd, PdGains,
 };
+use gantry_core::estimator::{Estimator, EstimatorKind, EstimatorParams};
 use gantry_core::trajectory::Trajectory;
 use gantry_core::ForceLimits;
+use gantry_core::PlantParams;
 
 struct Counting;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
-    // Only this thread's allocations count: the test harness allocates on its own threads.
+    // Only this thread's allocations count, in this thread's counter: the test harness and the
+    // other test of this file allocate on their own threads.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
 }
 
 fn note_alloc() {
     if COUNTING.with(Cell::get) {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        ALLOCS.with(|a| a.set(a.get() + 1));
     }
 }
 
@@ -46,7 +52,7 @@ static GLOBAL: Counting = Counting;
 fn allocations_during(c: &mut dyn Controller) -> usize {
     // Good samples, then garbage (rejection path), then good again.
     let xs = [0.0, 1e-6, 2e-6, f64::NAN, 1e300, f64::INFINITY, 3e-6, 4e-6];
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     COUNTING.with(|c| c.set(true));
     for k in 0..4000u32 {
         let t = f64::from(k) * 5e-4;
@@ -64,7 +70,7 @@ fn allocations_during(c: &mut dyn Controller) -> usize {
     }
     c.reset();
     COUNTING.with(|c| c.set(false));
-    ALLOCS.load(Ordering::SeqCst) - before
+    allocs() - before
 }
 
 #[test]
@@ -88,9 +94,53 @@ fn update_allocates_nothing() {
         assert_eq!(allocations_during(c), 0, "{name} allocated");
     }
     // The counter works (so a zero above means something).
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     COUNTING.with(|c| c.set(true));
     std::hint::black_box(vec![1u8; 16]);
     COUNTING.with(|c| c.set(false));
-    assert!(ALLOCS.load(Ordering::SeqCst) > before);
+    assert!(allocs() > before);
+}
+
+#[test]
+fn lqg_and_observed_update_allocate_nothing() {
+    let lim = ForceLimits::default();
+    let mut lqg = Lqg::new(LqgParams::bench(), lim).unwrap();
+    assert_eq!(allocations_during(&mut lqg), 0, "LQG allocated");
+    for kind in [
+        EstimatorKind::LowPass { cutoff_hz: 500.0 },
+        EstimatorKind::Kalman {
+            force_noise_rms_n: 20.0,
+        },
+        EstimatorKind::KalmanDisturbance {
+            force_noise_rms_n: 20.0,
+            drift_n_per_sqrt_s: 2e4,
+        },
+        EstimatorKind::Disturbance { bandwidth_hz: 40.0 },
+    ] {
+        let est = Estimator::new(
+            &PlantParams::paper(),
+            EstimatorParams {
+                kind,
+                ..EstimatorParams::default()
+            },
+        )
+        .unwrap();
+        let mut c = Observed::new(
+            Arscr::new(ArscrParams::bench(), lim).unwrap(),
+            est,
+            lim,
+            ObservedParams {
+                delay: true,
+                compensate: true,
+            },
+        )
+        .unwrap();
+        assert_eq!(allocations_during(&mut c), 0, "{kind:?} allocated");
+    }
+    // The counter works (so a zero above means something).
+    let before = allocs();
+    COUNTING.with(|c| c.set(true));
+    std::hint::black_box(vec![1u8; 16]);
+    COUNTING.with(|c| c.set(false));
+    assert!(allocs() > before);
 }
