@@ -48,23 +48,6 @@ impl Interpolation {
                 "must be finite and >= 0",
             ));
         }
-        let p = self.period_m;
-        if !p.is_finite() || p <= 0.0 {
-            return Err(ConfigError::new(
-                format!("{field}.period_m"),
-                p,
-                "must be finite and > 0",
-            ));
-        }
-        for (k, ph) in self.phase_rad.iter().enumerate() {
-            if !ph.is_finite() {
-                return Err(ConfigError::new(
-                    format!("{field}.phase_rad[{k}]"),
-                    *ph,
-                    "must be finite",
-                ));
-            }
-        }
-        Ok(())
+        super::check_period_and_phases(field, self.period_m, &self.phase_rad)
     }
 }

@@ -106,3 +106,29 @@ impl TruthConfig {
         }
     }
 }
+
+/// Checks a position-periodic term's `period_m` (finite, > 0) and its two phases (finite);
+/// shared by ripple, cogging and the encoder interpolation error.
+pub(crate) fn check_period_and_phases(
+    field: &str,
+    period_m: f64,
+    phase_rad: &[f64; 2],
+) -> Result<(), crate::ConfigError> {
+    if !period_m.is_finite() || period_m <= 0.0 {
+        return Err(crate::ConfigError::new(
+            format!("{field}.period_m"),
+            period_m,
+            "must be finite and > 0",
+        ));
+    }
+    for (k, ph) in phase_rad.iter().enumerate() {
+        if !ph.is_finite() {
+            return Err(crate::ConfigError::new(
+                format!("{field}.phase_rad[{k}]"),
+                *ph,
+                "must be finite",
+            ));
+        }
+    }
+    Ok(())
+}
