@@ -59,6 +59,50 @@ fn bad(e: IdentError) -> CliError {
     }
 }
 
+/// The identification experiments `gantry example --identification NAME` prints: name, what it
+/// excites, the scenario (the files of `scenarios/identification/`, compiled in).
+pub const IDENTIFICATION_EXAMPLES: [(&str, &str, &str); 2] = [
+    (
+        "closed-loop-sine",
+        "the nine parameters except mb: PD on a 1 Hz sine, end-effector moving, 10 s",
+        include_str!("../../../scenarios/identification/closed-loop-sine.toml"),
+    ),
+    (
+        "open-loop-skew-chirp",
+        "the Bode plot of both modes: open-loop chirps 2-25 Hz on both motors, 8 s",
+        include_str!("../../../scenarios/identification/open-loop-skew-chirp.toml"),
+    ),
+];
+
+/// `gantry example --identification NAME`: prints that experiment's scenario, or with `list`
+/// the names and what each excites. An unknown name is a usage error (exit 2) listing them.
+pub fn example(name: &str) -> Result<(), CliError> {
+    if name == "list" {
+        let mut text = String::new();
+        for (n, what, _) in IDENTIFICATION_EXAMPLES {
+            let _ = writeln!(text, "{n:22} {what}");
+        }
+        let _ = write!(
+            text,
+            "{:22} mb (and kr): a differential chirp added to the loop's forces; not a scenario \
+             field yet, see docs/IDENTIFICATION.md (gantry_ident::SkewDither)",
+            "(skew dither)"
+        );
+        return say(&text);
+    }
+    match IDENTIFICATION_EXAMPLES.iter().find(|(n, _, _)| *n == name) {
+        Some((_, _, toml)) => say(toml.trim_end_matches('\n')),
+        None => Err(CliError::BadOption(format!(
+            "--identification {name}: unknown experiment; expected list, {}",
+            IDENTIFICATION_EXAMPLES
+                .iter()
+                .map(|(n, _, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))),
+    }
+}
+
 /// `gantry identify LOG`: see the module doc. Nothing is written unless everything succeeds.
 pub fn identify(opt: &IdentifyOptions) -> Result<(), CliError> {
     let map = match &opt.columns {
@@ -123,8 +167,13 @@ pub fn identify(opt: &IdentifyOptions) -> Result<(), CliError> {
     if !opt.quiet {
         say(&table)?;
         say(&format!(
-            "condition number {:.3e} (all nine, scaled columns), {:.3e} (estimated ones); R² = {:.6}",
-            id.condition_number, id.condition_number_estimated, id.r_squared
+            "condition number {:.3e} (all nine, scaled columns), {:.3e} (estimated ones); R² = {:.6}; \
+             force offsets {:.2} N / {:.2} N",
+            id.condition_number,
+            id.condition_number_estimated,
+            id.r_squared,
+            id.force_offset_n[0],
+            id.force_offset_n[1]
         ))?;
         for p in id.params.iter().filter(|p| !p.is_estimated()) {
             if let Status::FixedToPrior { reason, hint } = &p.status {
@@ -399,7 +448,11 @@ fn bode_figure(common: &Frf, diff: &Frf, id: &Identification, lb_m: f64) -> Figu
     }
     Figure {
         name: "bode".into(),
-        title: "Frequency response (H1, Welch, Hann, 50 % overlap)".into(),
+        title: if diff.two_input {
+            "Frequency response (two-input H1, Welch, Hann, 50 % overlap)".into()
+        } else {
+            "Frequency response (single-input H1, Welch, Hann, 50 % overlap)".into()
+        },
         panels,
         columns: 3,
         panel_px: (520, 300),
@@ -437,7 +490,7 @@ fn report_markdown(
         s,
         "Least squares on the design regressor (motor forces, two rows per sample), zero-phase \
          Butterworth low-pass at {} Hz (order {} per pass), {} rows kept at {:.0} Hz after \
-         decimation by {} and after leaving out samples within 1/f_c of a standstill (< {} m/s). \
+         decimation by {} and after leaving out samples within {}/f_c of a standstill (< {} m/s). \
          Standard errors: the larger of the Newey–West sandwich (lag {}) and an 8-block \
          jackknife, combined in quadrature with the estimate's shift when the cut-off is 70 %. \
          Coulomb feature tanh(v/{} m/s).\n",
@@ -446,6 +499,7 @@ fn report_markdown(
         r.t_s.len(),
         r.fs_hz,
         r.decimation,
+        io.standstill_guard_periods,
         io.min_speed_mps,
         id.hac_lag,
         id.sign_width_mps
@@ -454,10 +508,13 @@ fn report_markdown(
     let _ = writeln!(
         s,
         "\nCondition number of the column-scaled regressor: {:.3e} with all nine parameters, \
-         {:.3e} with the estimated ones. Force residual RMS {:.3} N / {:.3} N (forces RMS \
+         {:.3e} with the estimated ones. Force offsets (estimated with ξ, not part of it) \
+         {:.2} N / {:.2} N. Force residual RMS {:.3} N / {:.3} N (forces RMS \
          {:.1} N / {:.1} N); R² = {:.6}.\n",
         id.condition_number,
         id.condition_number_estimated,
+        id.force_offset_n[0],
+        id.force_offset_n[1],
         id.rms_residual_n[0],
         id.rms_residual_n[1],
         id.rms_force_n[0],
@@ -496,13 +553,21 @@ fn report_markdown(
         "## Figures\n\n![validation](figures/validation.svg)\n\n![bode](figures/bode.svg)\n\n\
          Mean coherence 2–25 Hz: common mode {:.3}, differential mode {:.3} ({} / {} averages). \
          Low coherence means the mode was not excited linearly there (a closed loop holds the \
-         skew still; friction sticks at low amplitude). Each mode is a single-input estimate: \
-         when the two modes' inputs are correlated (the same chirp on both motors), the other \
-         mode's response leaks in and the phase is not that mode's (docs/IDENTIFICATION.md).",
+         skew still; friction sticks at low amplitude). {}",
         mean_coherence(common, 2.0, 25.0),
         mean_coherence(diff, 2.0, 25.0),
         common.averages,
-        diff.averages
+        diff.averages,
+        if diff.two_input {
+            "Each mode is the diagonal of the two-input H1 (inputs u1 + u2 and τ): the response \
+             the other mode's input drives is removed, and the coherence is the multiple \
+             coherence."
+        } else {
+            "Each mode is a single-input estimate: the two modes' inputs are proportional in this \
+             log (the same chirp on both motors), so no estimator can separate them; the other \
+             mode's response leaks in and the phase is not that mode's (docs/IDENTIFICATION.md). \
+             Excite the modes with inputs that are not proportional (a skew dither on a loop)."
+        }
     );
     s
 }

@@ -180,7 +180,12 @@ enum Command {
     /// Print a fully commented scenario with every field, its unit and default.
     ///
     /// The output is itself a valid scenario: `gantry example > my.toml && gantry run my.toml`.
-    Example,
+    Example {
+        /// Print an identification experiment instead (for `gantry identify`): closed-loop-sine
+        /// [default], open-loop-skew-chirp; `list` names them with what each excites.
+        #[arg(long, value_name = "NAME", num_args = 0..=1, default_missing_value = "closed-loop-sine")]
+        identification: Option<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -242,7 +247,10 @@ fn main() -> ExitCode {
             fit_coulomb_width,
             quiet,
         }),
-        Command::Example => app::example(),
+        Command::Example { identification } => match identification {
+            Some(name) => gantry_cli::identify::example(&name),
+            None => app::example(),
+        },
         Command::Sweep {
             sweep,
             shard,

@@ -837,3 +837,35 @@ fn identify_a_simulated_log_writes_a_checked_scenario_report_and_figures() {
         "tighter than the paper's A1 bounds"
     );
 }
+
+/// `gantry example --identification [NAME]` prints the scenarios of `scenarios/identification/`
+/// byte for byte, each a valid scenario; `list` names them; an unknown name is bad input.
+#[test]
+fn example_identification_prints_the_identification_scenarios() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, file) in [
+        (vec!["example", "--identification"], "closed-loop-sine.toml"),
+        (
+            vec!["example", "--identification", "open-loop-skew-chirp"],
+            "open-loop-skew-chirp.toml",
+        ),
+    ] {
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let want =
+            fs::read_to_string(repo_root().join("scenarios/identification").join(file)).unwrap();
+        assert_eq!(stdout(&o).trim_end(), want.trim_end(), "{file}");
+        let p = scenario(dir.path(), file, &stdout(&o));
+        let c = run(&["check", &p]);
+        assert!(c.status.success(), "{file}: {}", stderr(&c));
+    }
+    let o = run(&["example", "--identification", "list"]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    for name in ["closed-loop-sine", "open-loop-skew-chirp", "SkewDither"] {
+        assert!(text.contains(name), "{text}");
+    }
+    let o = run(&["example", "--identification", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown experiment"), "{}", stderr(&o));
+}

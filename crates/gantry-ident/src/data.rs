@@ -295,7 +295,66 @@ impl Dataset {
     }
 }
 
+/// The unit suffixes a column of each signal may carry (`t_s`, `x1_meas_m`, `u1_n`): gantry's
+/// logs name their units, older ones do not, and either must match the same mapping.
+pub fn unit_suffixes(key: &str) -> &'static [&'static str] {
+    match key {
+        "time" => &["_s"],
+        "x1" | "x2" | "h" => &["_m"],
+        "u1" | "u2" => &["_n", "_N"],
+        _ => &[],
+    }
+}
+
+/// `name` without the signal's unit suffix, when it carries one.
+fn strip_unit<'a>(key: &str, name: &'a str) -> &'a str {
+    unit_suffixes(key)
+        .iter()
+        .find_map(|u| name.strip_suffix(u).filter(|b| !b.is_empty()))
+        .unwrap_or(name)
+}
+
+/// The header index of signal `key` mapped to `col`: the exact name first, else the one header
+/// whose name equals `col` once the signal's unit suffix is stripped from both (`x1_meas`
+/// matches `x1_meas_m` and the other way round). Two such headers are an error, not a guess.
+fn find_column(
+    source: &str,
+    headers: &csv::StringRecord,
+    key: &str,
+    col: &str,
+) -> Result<Option<usize>, IdentError> {
+    if let Some(i) = headers.iter().position(|h| h == col) {
+        return Ok(Some(i));
+    }
+    let base = strip_unit(key, col);
+    let hits: Vec<usize> = headers
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| strip_unit(key, h) == base)
+        .map(|(i, _)| i)
+        .collect();
+    match hits.as_slice() {
+        [] => Ok(None),
+        [i] => Ok(Some(*i)),
+        _ => Err(IdentError::log(
+            source,
+            1,
+            col,
+            "",
+            format!(
+                "ambiguous column for `{key}`: {} all match once their unit suffix is \
+                 stripped; name one with --columns {key}=NAME",
+                hits.iter()
+                    .map(|&i| format!("`{}`", &headers[i]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )),
+    }
+}
+
 /// Reads a CSV log (header row, `#` comment lines allowed) with the given column mapping.
+/// Column names match with or without their unit suffix ([`unit_suffixes`]).
 pub fn read_csv_path(path: impl AsRef<Path>, map: &ColumnMap) -> Result<Dataset, IdentError> {
     let path = path.as_ref();
     let name = path.display().to_string();
@@ -320,7 +379,7 @@ pub fn read_csv(
         .map_err(|e| IdentError::log(source, 1, "", "", format!("cannot read the header: {e}")))?
         .clone();
     let find = |key: &str, col: &str| -> Result<usize, IdentError> {
-        headers.iter().position(|h| h == col).ok_or_else(|| {
+        find_column(source, &headers, key, col)?.ok_or_else(|| {
             let have: Vec<&str> = headers.iter().take(12).collect();
             IdentError::log(
                 source,
@@ -423,6 +482,34 @@ mod tests {
         assert!(e.contains("unknown key `speed`"), "{e}");
         let e = ColumnMap::parse("x1").unwrap_err().to_string();
         assert!(e.contains("key=column"), "{e}");
+    }
+
+    /// Logs whose columns carry their units (`t_s`, `x1_meas_m`, `u1_n`, as the Parquet/CSV
+    /// logs of the `stream` work name them) read with the default mapping, and a mapping with
+    /// unit-suffixed names reads an old log.
+    #[test]
+    fn unit_suffixed_column_names_match() {
+        let new = log(300, good).replacen(
+            "t,x1_meas,x2_meas,u1,u2,h",
+            "t_s,x1_meas_m,x2_meas_m,u1_n,u2_N,h_m",
+            1,
+        );
+        let d = read_csv(new.as_bytes(), "log.csv", &ColumnMap::default()).unwrap();
+        let old = read_csv(log(300, good).as_bytes(), "log.csv", &ColumnMap::default()).unwrap();
+        assert_eq!(d.x2_m, old.x2_m);
+        assert_eq!(d.u2_n, old.u2_n);
+        assert_eq!(d.h_m, old.h_m);
+        let m = ColumnMap::parse("x1=x1_meas_m,u1=u1_n").unwrap();
+        let d = read_csv(log(300, good).as_bytes(), "log.csv", &m).unwrap();
+        assert_eq!(d.x1_m, old.x1_m);
+        // The unit of another signal is not stripped: `u1_m` is not a force.
+        let wrong = log(300, good).replacen("u1,", "u1_m,", 1);
+        let e = msg(&wrong);
+        assert!(e.contains("missing column for `u1`"), "{e}");
+        // Two candidates are an error naming both, not a guess.
+        let two = log(300, good).replacen("u1,u2,", "u1_n,u1_N,", 1);
+        let e = msg(&two);
+        assert!(e.contains("ambiguous column for `u1`"), "{e}");
     }
 
     #[test]

@@ -52,6 +52,10 @@ pub const BOUNDS_REL_FLOOR: f64 = 0.10;
 /// Default cut-off of the zero-phase low-pass, Hz.
 pub const DEFAULT_CUTOFF_HZ: f64 = 40.0;
 
+/// Default width of the rows left out around a standstill, in periods of the cut-off
+/// ([`IdentOptions::standstill_guard_periods`]).
+pub const DEFAULT_STANDSTILL_GUARD_PERIODS: f64 = 2.0;
+
 /// Default largest relative 95 % half-width for a parameter to count as identified.
 pub const DEFAULT_MAX_REL_HALF_WIDTH: f64 = 0.2;
 
@@ -105,6 +109,19 @@ pub struct IdentOptions {
     /// cannot model. Default 0.005 (5 mm/s, five times the Coulomb width). Range: ≥ 0 (0 keeps
     /// every sample).
     pub min_speed_mps: f64,
+    /// How far around a standstill rows are left out, in periods of the cut-off `1/f_c`.
+    /// Default [`DEFAULT_STANDSTILL_GUARD_PERIODS`]: at a reversal the friction step turns the
+    /// acceleration by `2A/m`, and the zero-phase filter moves the filtered velocity's zero
+    /// crossing by a fraction of a millisecond; the sign feature's step lands there, and the
+    /// filter spreads that misplaced step over about `2/f_c`. With one period the ideal bench's
+    /// m2 came out +0.02 % off, outside its ±0.01 % interval, in every seed. Range: ≥ 0.
+    pub standstill_guard_periods: f64,
+    /// Estimate a constant force offset per motor with ξ (cable carrier, gravity on a tilted
+    /// axis, a drive's zero offset), as two nuisance columns that are projected out of the
+    /// regression (per-motor means removed) and reported in [`Identification::force_offset_n`].
+    /// Default true: without it an 8 N offset (the realistic bench's cable drag) went into the
+    /// residual and the intervals. False: the model has no offsets.
+    pub fit_force_offsets: bool,
     /// Prior values and bounds for parameters the data cannot determine.
     pub prior: Prior,
     /// Largest relative 95 % half-width `1.96·SE/max(|ξ̂|, |prior|)` for a parameter to be
@@ -123,6 +140,8 @@ impl Default for IdentOptions {
             h_m: 0.1,
             zoh_forces: true,
             min_speed_mps: 0.005,
+            standstill_guard_periods: DEFAULT_STANDSTILL_GUARD_PERIODS,
+            fit_force_offsets: true,
             prior: Prior::default(),
             max_rel_half_width: DEFAULT_MAX_REL_HALF_WIDTH,
         }
@@ -147,6 +166,13 @@ impl IdentOptions {
             return Err(IdentError::option(
                 "min_speed_mps",
                 self.min_speed_mps,
+                "must be finite and >= 0",
+            ));
+        }
+        if !(self.standstill_guard_periods.is_finite() && self.standstill_guard_periods >= 0.0) {
+            return Err(IdentError::option(
+                "standstill_guard_periods",
+                self.standstill_guard_periods,
                 "must be finite and >= 0",
             ));
         }
@@ -177,15 +203,18 @@ impl IdentOptions {
 pub const EXCITATION_HINTS: [&str; 9] = [
     "accelerate the motors with unequal forces (common and differential chirps)",
     "accelerate the motors with unequal forces (common and differential chirps)",
-    "accelerate the skew (differential) mode, which tells mb from m1 + m2, and move the \
-     end-effector (with h constant the four masses give only three mass-matrix entries)",
+    "accelerate the skew (differential) mode, which tells mb from m1 + m2: add a differential \
+     chirp to the loop's forces (u1 − d, u2 + d; gantry_ident::SkewDither, \
+     docs/IDENTIFICATION.md), and move the end-effector (with h constant the four masses give \
+     only three mass-matrix entries)",
     "move the end-effector along the beam while the motors accelerate (mh is told from mb only \
      by h changing)",
     "move motor 1 at several speeds in both directions (strokes long enough to reach them)",
     "move motor 2 at several speeds in both directions (strokes long enough to reach them)",
     "velocity reversals of motor 1 at several speeds (a low-frequency chirp or sines)",
     "velocity reversals of motor 2 at several speeds (a low-frequency chirp or sines)",
-    "a skew (differential-mode) excitation, u1 ≠ u2, below the skew resonance so that θ is large",
+    "a skew (differential-mode) excitation, u1 ≠ u2 (a differential chirp added to the loop's \
+     forces, gantry_ident::SkewDither), so that θ moves",
 ];
 
 /// Whether a parameter was estimated from the data.
@@ -261,6 +290,52 @@ pub struct Regression {
     pub fs_hz: f64,
     /// Decimation factor applied after filtering.
     pub decimation: usize,
+    /// The per-motor force offsets are projected out of the fit
+    /// ([`IdentOptions::fit_force_offsets`]).
+    pub offsets: bool,
+}
+
+impl Regression {
+    /// Per-motor means of the forces and of each column (rows of motor 1, of motor 2): what the
+    /// offset projection removes.
+    fn means(&self) -> ([f64; 2], [[f64; 9]; 2]) {
+        let n = (self.y.len() / 2).max(1) as f64;
+        let mut my = [0.0; 2];
+        let mut mx = [[0.0; 9]; 2];
+        for r in 0..self.y.len() {
+            my[r % 2] += self.y[r] / n;
+            for j in 0..9 {
+                mx[r % 2][j] += self.x[(r, j)] / n;
+            }
+        }
+        (my, mx)
+    }
+
+    /// The force offsets `mean(u_m) − mean(X_m)·ξ` of motor 1 and 2 at `xi`, N (zero when the
+    /// offsets are not fitted).
+    pub fn offsets_at(&self, xi: &[f64; 9]) -> [f64; 2] {
+        if !self.offsets {
+            return [0.0; 2];
+        }
+        let (my, mx) = self.means();
+        core::array::from_fn(|m| my[m] - (0..9).map(|j| mx[m][j] * xi[j]).sum::<f64>())
+    }
+
+    /// The regression with the per-motor means removed when the offsets are fitted (the
+    /// Frisch–Waugh projection: least squares on it gives ξ of the fit with offset columns).
+    fn projected(&self) -> Regression {
+        let mut r = self.clone();
+        if self.offsets {
+            let (my, mx) = self.means();
+            for row in 0..r.y.len() {
+                r.y[row] -= my[row % 2];
+                for j in 0..9 {
+                    r.x[(row, j)] -= mx[row % 2][j];
+                }
+            }
+        }
+        r
+    }
 }
 
 /// The result of [`identify`].
@@ -285,6 +360,11 @@ pub struct Identification {
     pub hac_lag: usize,
     /// The Coulomb feature's width used, m/s (fitted when asked).
     pub sign_width_mps: f64,
+    /// Constant force offset of motor 1 and 2, N, estimated with ξ (zero when
+    /// [`IdentOptions::fit_force_offsets`] is off): the force the motors spend on something the
+    /// model does not have (a cable carrier's mean pull, gravity on a tilted axis, a drive's
+    /// zero offset).
+    pub force_offset_n: [f64; 2],
     /// The regression the estimate came from.
     pub regression: Regression,
     /// Predicted forces `X·ξ`, N (same rows as `regression.y`).
@@ -378,7 +458,7 @@ pub fn build_regression(
     // Rows near a standstill are dropped: there the friction is a sticking force anywhere in
     // ±A that no sign feature of a filtered velocity reproduces, and the filter spreads it over
     // ±1/f_c around the stop.
-    let guard = (fs / opt.cutoff_hz).ceil() as usize;
+    let guard = (opt.standstill_guard_periods * fs / opt.cutoff_hz).ceil() as usize;
     let slow: Vec<usize> = (0..n)
         .map(|k| usize::from(v1[k].abs() < opt.min_speed_mps || v2[k].abs() < opt.min_speed_mps))
         .collect();
@@ -398,7 +478,9 @@ pub fn build_regression(
             "",
             "",
             format!(
-                "no excitation: only {} of {kept} usable samples move both motors faster than                  {} m/s (the rest is near a standstill, where friction is not modelled); move                  the stage more (see scenarios/identification/)",
+                "no excitation: only {} of {kept} usable samples move both motors faster than \
+                 {} m/s (the rest is near a standstill, where friction is not modelled); move \
+                 the stage more (see scenarios/identification/)",
                 idx.len(),
                 opt.min_speed_mps
             ),
@@ -436,6 +518,7 @@ pub fn build_regression(
         y,
         fs_hz: fs / decimation as f64,
         decimation,
+        offsets: opt.fit_force_offsets,
     })
 }
 
@@ -497,6 +580,8 @@ fn hac_lag(n: usize, fs_hz: f64, cutoff_hz: f64) -> usize {
 }
 
 fn fit(reg: &Regression, free: &[usize], fixed: &[f64; 9], lag: usize, jackknife: bool) -> Fit {
+    let projected = reg.projected();
+    let reg = &projected;
     let rows = reg.x.nrows();
     let p = free.len();
     if p == 0 || rows == 0 {
@@ -807,7 +892,11 @@ pub fn identify(data: &Dataset, opt: &IdentOptions) -> Result<Identification, Id
         });
     }
     let xi: [f64; 9] = core::array::from_fn(|j| params[j].value);
-    let pred = &reg.x * DVector::from_column_slice(&xi);
+    let offsets = reg.offsets_at(&xi);
+    let mut pred = &reg.x * DVector::from_column_slice(&xi);
+    for (r, p) in pred.iter_mut().enumerate() {
+        *p += offsets[r % 2];
+    }
     let resid = &reg.y - &pred;
     let half = |v: &DVector<f64>, m: usize| -> f64 {
         let s: f64 = v.iter().skip(m).step_by(2).map(|x| x * x).sum();
@@ -832,6 +921,7 @@ pub fn identify(data: &Dataset, opt: &IdentOptions) -> Result<Identification, Id
         r_squared,
         hac_lag: lag,
         sign_width_mps: w,
+        force_offset_n: offsets,
         predicted_n: pred.iter().copied().collect(),
         regression: reg,
         params,

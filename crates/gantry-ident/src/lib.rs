@@ -22,6 +22,7 @@
 pub mod data;
 pub mod error;
 pub mod estimate;
+pub mod excite;
 pub mod filter;
 pub mod frf;
 
@@ -30,4 +31,5 @@ pub use error::{IdentError, LogError};
 pub use estimate::{
     identify, xi_bounds, IdentOptions, Identification, ParamEstimate, Prior, Status, XiBounds,
 };
+pub use excite::{skew_chirp_n, Chirp, SkewDither};
 pub use frf::{modal_frfs, welch_h1, welch_psd, Frf};

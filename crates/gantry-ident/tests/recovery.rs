@@ -59,14 +59,18 @@ fn recovers_the_well_excited_parameters_and_flags_mb() {
 }
 
 /// Coverage of the 95 % intervals over seeded repetitions (the noise seed changes): every
-/// estimated parameter's interval contains the true value in at least 6 of 8 repetitions —
-/// except m2, measured at 0 of 8: its estimate carries a deterministic bias of ≈ +0.016 %
-/// (4.6 g of 28 kg, the same with true positions and no quantization, so from the processing
-/// or the model, not from noise) that is larger than its ±0.004 % interval and that the
-/// cut-off sensitivity does not reveal. For m2 the test asserts that bias stays below 0.05 %,
-/// forty times inside the 2 % tolerance. See docs/IDENTIFICATION.md.
+/// estimated parameter's interval contains the true value in at least 7 of 8 repetitions
+/// (measured: 8 of 8 for all eight estimated parameters).
+///
+/// Regression test of the reported failure "m2 showed a +0.016 % bias that made coverage fail":
+/// with standstill rows left out only 1/f_c around each stop, m2 came out +0.014…+0.017 % off
+/// with a ±0.008…0.013 % interval, 0 of 8 covered. The cause was the friction step at each
+/// reversal: it bends the velocity, the zero-phase filter moves the filtered velocity's zero
+/// crossing, the sign feature steps there, and the filter spreads that misplaced step over
+/// ~2/f_c; the guard is now 2/f_c (`IdentOptions::standstill_guard_periods`), and m2 is within
+/// ±0.004 %, 8 of 8 covered.
 #[test]
-fn intervals_cover_the_truth_in_most_repetitions() {
+fn m2_bias_made_coverage_fail() {
     let reps = 8;
     let mut hits = [0usize; 9];
     let mut estimated = [0usize; 9];
@@ -84,19 +88,38 @@ fn intervals_cover_the_truth_in_most_repetitions() {
         worst_m2 = worst_m2.max((id.params[1].value - truth[1]).abs() / truth[1]);
     }
     eprintln!("coverage per parameter (hits / estimated of {reps}): {hits:?} / {estimated:?}");
-    for j in [0, 3, 4, 5, 6, 7, 8] {
+    for j in [0, 1, 3, 4, 5, 6, 7, 8] {
         assert_eq!(
             estimated[j], reps as usize,
             "parameter {j} not always estimated"
         );
         assert!(
-            hits[j] * 4 >= estimated[j] * 3,
+            hits[j] * 8 >= estimated[j] * 7,
             "parameter {j}: {} of {} intervals contain the truth",
             hits[j],
             estimated[j]
         );
     }
-    assert!(worst_m2 < 5e-4, "m2 bias {:.4} %", worst_m2 * 100.0);
+    assert!(worst_m2 < 1e-4, "m2 bias {:.4} %", worst_m2 * 100.0);
+}
+
+/// The old guard (one cut-off period) brings the m2 bias back: the test above can fail.
+#[test]
+fn a_one_period_standstill_guard_biases_m2() {
+    let (truth, log) = common::experiment(100, true);
+    let opt = IdentOptions {
+        standstill_guard_periods: 1.0,
+        ..IdentOptions::default()
+    };
+    let id = identify(&common::dataset(&log), &opt).unwrap();
+    let p = &id.params[1];
+    assert!(
+        !(p.ci95[0] <= truth[1] && truth[1] <= p.ci95[1]),
+        "m2 {} ± {} now covers {}",
+        p.value,
+        p.std_err,
+        truth[1]
+    );
 }
 
 /// With the end-effector held still the four masses give only three mass-matrix entries: one
