@@ -63,7 +63,7 @@ fn main() -> anyhow::Result<()> {
         let first: Vec<&gantry_sim::Sample> = s.iter().filter(|p| p.t <= 3.0).collect();
         let t: Vec<f64> = first.iter().map(|p| p.t).collect();
         let pts = |f: fn(&gantry_sim::Sample) -> f64| -> Vec<(f64, f64)> {
-            decimate_minmax(&t, &first.iter().map(|p| f(p)).collect::<Vec<_>>(), 1500)
+            decimate_minmax(&t, &first.iter().map(|&p| f(p)).collect::<Vec<_>>(), 1500)
         };
         es = es.with(Series::line(*name, *color, pts(|p| p.e_s)));
         ex = ex.with(Series::line(*name, *color, pts(|p| p.e_x)));

@@ -25,26 +25,20 @@ fn main() {
         c
     };
     let o = IdentOptions::default();
-    let mut cases: Vec<(&str, SimConfig, IdentOptions)> = vec![("baseline", base_cfg(), o)];
+    let mut cases: Vec<(String, SimConfig, IdentOptions)> =
+        vec![("baseline".to_string(), base_cfg(), o)];
     let mut c = base_cfg();
     c.sensors.ideal = true;
-    cases.push(("true positions", c, o));
+    cases.push(("true positions".to_string(), c, o));
     let mut c = base_cfg();
     c.sensors.ideal = true;
     c.substeps *= 8;
-    cases.push(("true positions, 8x substeps", c, o));
+    cases.push(("true positions, 8x substeps".to_string(), c, o));
     for f in [20.0, 80.0, 150.0] {
         let mut c = base_cfg();
         c.sensors.ideal = true;
-        c.substeps *= 1;
         cases.push((
-            if f == 20.0 {
-                "true pos, cutoff 20"
-            } else if f == 80.0 {
-                "true pos, cutoff 80"
-            } else {
-                "true pos, cutoff 150"
-            },
+            format!("true pos, cutoff {f}"),
             c,
             IdentOptions { cutoff_hz: f, ..o },
         ));
@@ -53,11 +47,7 @@ fn main() {
         let mut c = base_cfg();
         c.sensors.ideal = true;
         cases.push((
-            if v == 0.02 {
-                "true pos, min speed 20 mm/s"
-            } else {
-                "true pos, min speed 50 mm/s"
-            },
+            format!("true pos, min speed {} mm/s", v * 1e3),
             c,
             IdentOptions {
                 min_speed_mps: v,
@@ -68,20 +58,20 @@ fn main() {
     let mut c = base_cfg();
     c.sensors.ideal = true;
     c.plant.mh_kg = 1e-3;
-    cases.push(("true pos, mh ~ 0", c, o));
+    cases.push(("true pos, mh ~ 0".to_string(), c, o));
     let mut c = base_cfg();
     c.sensors.ideal = true;
     c.plant.coulomb_n = [1e-3, 1e-3];
-    cases.push(("true pos, A ~ 0", c, o));
+    cases.push(("true pos, A ~ 0".to_string(), c, o));
     let mut c = base_cfg();
     c.sensors.ideal = true;
     c.plant.kl_n_per_m = 0.0;
-    cases.push(("true pos, kL = 0", c, o));
+    cases.push(("true pos, kL = 0".to_string(), c, o));
     let mut c = base_cfg();
     c.sensors.ideal = true;
     c.plant.friction_width_mps = 1e-4;
     cases.push((
-        "true pos, plant width 0.1 mm/s",
+        "true pos, plant width 0.1 mm/s".to_string(),
         c,
         IdentOptions {
             sign_width_mps: 1e-4,

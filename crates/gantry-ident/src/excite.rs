@@ -38,7 +38,7 @@ pub struct Chirp {
 /// The chirp's value at `t_s`, N (see [`Chirp`]).
 pub fn skew_chirp_n(c: &Chirp, t_s: f64) -> f64 {
     let tau = t_s - c.start_s;
-    if !(c.duration_s > 0.0) || !(0.0..=c.duration_s).contains(&tau) {
+    if c.duration_s.is_nan() || c.duration_s <= 0.0 || !(0.0..=c.duration_s).contains(&tau) {
         return 0.0;
     }
     let k = (c.f1_hz - c.f0_hz) / c.duration_s;

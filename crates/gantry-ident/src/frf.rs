@@ -161,6 +161,7 @@ pub const MAX_INPUT_COHERENCE: f64 = 0.99;
 /// that are correlated but not proportional (a closed loop's forces, or a dither on top of a
 /// loop); where the inputs are proportional (coherence > [`MAX_INPUT_COHERENCE`]) no estimator
 /// can separate them and `h` is NaN.
+#[allow(clippy::needless_range_loop)] // a, b, i index the 2×2 spectra of several arrays
 pub fn welch_h1_2x2(
     u: [&[f64]; 2],
     y: [&[f64]; 2],

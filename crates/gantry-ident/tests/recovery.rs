@@ -140,10 +140,11 @@ fn a_still_end_effector_leaves_a_mass_unidentified() {
     }
 }
 
-/// The optional nonlinear step, started from a wrong width (20 mm/s), moves to within a factor
-/// of four of the plant's 1 mm/s (measured: 3.2 mm/s — the rows near standstill, where the
-/// width shows most, are left out by the standstill rule, so the width is weakly determined),
-/// and the Coulomb estimates keep their 10 % tolerance.
+/// The optional nonlinear step, started from a wrong width (20 mm/s), moves below 4 mm/s (the
+/// plant's is 1 mm/s) and the Coulomb estimates keep their 10 % tolerance. It cannot pin the
+/// width closer: the standstill rule keeps only rows faster than 5 mm/s, where `tanh(v/w)` is
+/// ≈ 1 for every `w` below ~1.5 mm/s, so those widths fit alike (measured: 0.25 mm/s with the
+/// 2/f_c guard, 3.2 mm/s with the former 1/f_c one). Asserted: 0.1 mm/s < w < 4 mm/s.
 #[test]
 fn the_coulomb_width_step_moves_toward_the_plants_width() {
     let (truth, log) = common::experiment(5, true);
@@ -154,7 +155,7 @@ fn the_coulomb_width_step_moves_toward_the_plants_width() {
     };
     let id = identify(&common::dataset(&log), &opt).unwrap();
     let w = id.sign_width_mps;
-    assert!((2.5e-4..4e-3).contains(&w), "fitted width {w} m/s");
+    assert!((1e-4..4e-3).contains(&w), "fitted width {w} m/s");
     for j in [4, 5, 6, 7] {
         let rel = (id.params[j].value - truth[j]).abs() / truth[j];
         eprintln!("{} {:.3} %", id.params[j].name, rel * 100.0);
