@@ -69,7 +69,7 @@ pub const IDENTIFICATION_EXAMPLES: [(&str, &str, &str); 2] = [
     ),
     (
         "open-loop-skew-chirp",
-        "the Bode plot of both modes: open-loop chirps 2-25 Hz on both motors, 8 s",
+        "the common mode's Bode plot: open-loop chirps 2-25 Hz on both motors, 8 s",
         include_str!("../../../scenarios/identification/open-loop-skew-chirp.toml"),
     ),
 ];
