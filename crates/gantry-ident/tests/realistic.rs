@@ -18,7 +18,7 @@
 //!
 //! Stated tolerances (about twice the measured errors): m1, m2 within 8 %, mh within 10 %,
 //! viscous and Coulomb within 6 %; after the two known effects are undone (× 1.03, × 0.97,
-//! + 1.0 kg on m1) within 2 %. The 95 % intervals see the noise only and do not contain these
+//! and 1.0 kg added to m1) within 2 %. The 95 % intervals see the noise only and do not contain these
 //! biases (measured over seeds 100–102: m1, m2, B1, A1, A2 covered 0 of 3, mh and B2 3 of 3;
 //! with the skew dither kr 3 of 3); the ARSCR bounds, ±10 % at least,
 //! do contain the truth, and the test asserts that.
