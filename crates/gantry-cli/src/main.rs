@@ -182,7 +182,7 @@ enum Command {
     /// The output is itself a valid scenario: `gantry example > my.toml && gantry run my.toml`.
     Example {
         /// Print an identification experiment instead (for `gantry identify`): closed-loop-sine
-        /// [default], open-loop-skew-chirp; `list` names them with what each excites.
+        /// (the default), open-loop-skew-chirp; `list` names them with what each excites.
         #[arg(long, value_name = "NAME", num_args = 0..=1, default_missing_value = "closed-loop-sine")]
         identification: Option<String>,
     },
