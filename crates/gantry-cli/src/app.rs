@@ -88,7 +88,8 @@ pub const CSV_BYTES_PER_ROW: u64 = 560;
 /// Disk the figures, tables and report of one run take at most in practice, bytes.
 pub const FIGURE_BYTES_PER_RUN: u64 = 8_000_000;
 
-fn progress(quiet: bool, len: u64) -> ProgressBar {
+/// A progress bar on stderr, hidden when quiet or not a terminal.
+pub fn progress(quiet: bool, len: u64) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -101,7 +102,8 @@ fn progress(quiet: bool, len: u64) -> ProgressBar {
     pb
 }
 
-fn pool(jobs: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
+/// The worker pool of `--jobs` (all cores when `None`).
+pub fn pool(jobs: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
     check_jobs(jobs)?;
     rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.unwrap_or(0))
@@ -123,7 +125,7 @@ pub fn check_jobs(jobs: Option<usize>) -> Result<(), CliError> {
 }
 
 /// `--duration` must be in `(0, MAX_DURATION_S]` (exit code 2, named as the option).
-fn check_overrides(ov: &Overrides) -> Result<(), CliError> {
+pub fn check_overrides(ov: &Overrides) -> Result<(), CliError> {
     if let Some(d) = ov.duration_s {
         let max = scenario::MAX_DURATION_S;
         if !(d.is_finite() && d > 0.0 && d <= max) {
@@ -237,12 +239,13 @@ fn print_notes(sc: &Scenario, quiet: bool) {
     }
 }
 
-fn command_line() -> String {
+/// The command line as typed (for reports and manifests).
+pub fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
 }
 
 /// Prepares the output folder before any work; prints what was cleaned up.
-fn prepare_out(
+pub fn prepare_out(
     out: &Path,
     source: String,
     default_location: bool,
@@ -268,7 +271,7 @@ fn prepare_out(
 }
 
 /// Renders figures in parallel: SVG into memory and file, PNG to file.
-fn render_all(
+pub fn render_all(
     figs: &[Figure],
     dir: &StagedDir,
     pb: &ProgressBar,
@@ -289,7 +292,8 @@ fn render_all(
         .collect()
 }
 
-fn write_log(dir: &StagedDir, rel: &str, r: &RunResult) -> anyhow::Result<()> {
+/// Writes a run's CSV log (thinned by `output.csv_every`) into the staging folder.
+pub fn write_log(dir: &StagedDir, rel: &str, r: &RunResult) -> anyhow::Result<()> {
     dir.with_file(rel, |p| {
         let every = r.scenario.output.csv_every.max(1) as usize;
         let result = if every == 1 {
@@ -303,7 +307,8 @@ fn write_log(dir: &StagedDir, rel: &str, r: &RunResult) -> anyhow::Result<()> {
     })
 }
 
-fn run_failed(results: &[&RunResult]) -> Option<CliError> {
+/// The divergence messages of the runs as one run-failed error, `None` when none diverged.
+pub fn run_failed(results: &[&RunResult]) -> Option<CliError> {
     let msgs: Vec<&str> = results
         .iter()
         .filter_map(|r| r.divergence.as_deref())
@@ -315,186 +320,10 @@ fn run_failed(results: &[&RunResult]) -> Option<CliError> {
     }
 }
 
-/// `gantry paper`: the paper's eight runs, table, verdict, figures and report.
-pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
-    check_jobs(opt.jobs)?;
-    check_overrides(&opt.overrides)?;
-    let default_location = opt.out.is_none();
-    let out = opt
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(DEFAULT_PAPER_OUT));
-    crate::outdir::check_out_path(&out)?;
-    let scenarios: Vec<Scenario> = PAPER_SCENARIOS
-        .iter()
-        .map(|(file, src)| {
-            let label = format!("scenarios/paper/{file} (built in)");
-            let stem = file.trim_end_matches(".toml");
-            scenario::load_str(&label, stem, src, Path::new("."), opt.overrides)
-        })
-        .collect::<Result<_, Box<Diagnostic>>>()?;
-    let mut scenarios = scenarios;
-    for sc in &mut scenarios {
-        opt.bench.apply(sc);
-    }
-    check_resources(&scenarios.iter().collect::<Vec<_>>(), &out)?;
-    let dir = prepare_out(
-        &out,
-        "the built-in paper experiment (gantry paper)".into(),
-        default_location,
-        opt,
-    )?;
-    let pool = pool(opt.jobs)?;
-    let n_figs = 16u64;
-    let pb = progress(opt.quiet, scenarios.len() as u64 + n_figs);
-    pb.set_message("simulating");
-    let results: Vec<RunResult> = pool
-        .install(|| {
-            scenarios
-                .par_iter()
-                .map(|sc| {
-                    let r = run(sc);
-                    pb.inc(1);
-                    r
-                })
-                .collect::<Result<Vec<_>, String>>()
-        })
-        .map_err(|e| CliError::RunFailed(format!("a paper run was rejected: {e}")))?;
-    let refs: Vec<&RunResult> = results.iter().collect();
-    let by_ref = |label: &str| -> Vec<&RunResult> {
-        refs.iter()
-            .copied()
-            .filter(|r| r.scenario.reference_label == label)
-            .collect()
-    };
-    let (s1, s2) = (by_ref("S1"), by_ref("S2"));
-    let fig_no = [
-        ("s1", "pd", "fig05", "5"),
-        ("s1", "ccc", "fig06", "6"),
-        ("s1", "rscr", "fig07", "7"),
-        ("s1", "arscr", "fig08", "8"),
-        ("s2", "pd", "fig09", "9"),
-        ("s2", "ccc", "fig10", "10"),
-        ("s2", "rscr", "fig10b", "–"),
-        ("s2", "arscr", "fig11", "11"),
-    ];
-    let mut figs: Vec<Figure> = vec![figures::references(&refs, "fig04_references")];
-    for (r, (rf, c, stem, no)) in results.iter().zip(fig_no) {
-        let label = r.scenario.controller.kind().label();
-        let cf = if no == "–" {
-            "not in the paper".to_string()
-        } else {
-            format!("cf. paper Fig. {no}")
-        };
-        figs.push(figures::run_overview(
-            r,
-            &format!("{stem}_{rf}_{c}"),
-            &format!(
-                "{label} on {} — e_x, e_s ({cf})",
-                r.scenario.reference_label
-            ),
-        ));
-    }
-    for (set, rf, no) in [(&s1, "s1", "12"), (&s2, "s2", "13")] {
-        let l = rf.to_uppercase();
-        figs.push(figures::comparison(
-            set,
-            &format!("compare_{rf}"),
-            &format!("{l}: the four controllers compared"),
-        ));
-        figs.push(figures::forces(
-            set,
-            &format!("fig{no}_forces_{rf}"),
-            &format!("Control forces on {l} (cf. paper Fig. {no})"),
-        ));
-        if let Some(a) = set
-            .iter()
-            .find(|r| r.scenario.controller.kind() == scenario::ControllerKind::Arscr)
-        {
-            if let Some(f) = figures::estimates(
-                a,
-                &format!("estimates_{rf}"),
-                &format!("ARSCR parameter estimates on {l} vs true bench values and bounds"),
-            ) {
-                figs.push(f);
-            }
-        }
-        if let Some(f) = figures::lyapunov(
-            set,
-            &format!("lyapunov_{rf}"),
-            &format!("V(t) against the Theorem-1 bound on {l}"),
-        ) {
-            figs.push(f);
-        }
-    }
-    pb.set_length(scenarios.len() as u64 + figs.len() as u64);
-
-    let rendered = pool.install(|| -> anyhow::Result<Vec<RenderedFigure>> {
-        let logs = || -> anyhow::Result<()> {
-            results
-                .par_iter()
-                .map(|r| write_log(&dir, &format!("logs/{}.csv", r.scenario.name), r))
-                .collect::<anyhow::Result<()>>()
-        };
-        let (figs_r, logs_r) = rayon::join(|| render_all(&figs, &dir, &pb), logs);
-        logs_r?;
-        figs_r
-    })?;
-    for (file, src) in PAPER_SCENARIOS {
-        dir.write(format!("scenarios/{file}"), src)?;
-    }
-    let claims = report::verdict(&refs);
-    let window = results
-        .first()
-        .map_or((0.0, 0.0), |r| r.metrics.steady_window_s);
-    let table = report::text_table(&refs);
-    let verdict = report::verdict_text(&claims, window);
-    dir.write("table.md", report::markdown_table(&refs))?;
-    dir.write("table.csv", report::csv_table(&refs)?)?;
-    dir.write(
-        "table.txt",
-        format!("{table}{}\n{verdict}", report::TABLE_NOTE),
-    )?;
-    let cmd = command_line();
-    let notes = vec![
-        "The eight runs of Section 4.2: PD, CCC, RSCR and ARSCR on S1 and S2 for 20 s each, on the \
-         simulated bench (1 µm encoders, Ts = 0.5 ms, ±4000 N). The plant is the documented \
-         'true bench' (PlantParams::paper_true_bench); the controllers' model values and ARSCR's \
-         ξ0 are Table 2."
-            .to_string(),
-        format!(
-            "Bench: {} (--bench realistic|ideal; realistic adds stiction and Stribeck friction, \
-             beam modes, ripple, cogging, current-loop lag, force-constant tolerance, cable drag, \
-             base vibration, a payload change at 12 s, encoder interpolation error and noise, \
-             and the one-sample computation delay; see docs/ASSUMPTIONS.md).",
-            opt.bench.label()
-        ),
-    ];
-    let html = report::html(&ReportInput {
-        title: "gantry — the paper's experiment (PD, CCC, RSCR, ARSCR on S1 and S2)",
-        command: &cmd,
-        runs: &refs,
-        claims: &claims,
-        figures: &rendered,
-        notes: &notes,
-    });
-    dir.write("report.html", html)?;
-    let final_dir = dir.commit()?;
-    pb.finish_and_clear();
-    say(&format!(
-        "Bench: {} (--bench realistic|ideal)",
-        opt.bench.label()
-    ))?;
-    say(&format!("{table}{}", report::TABLE_NOTE))?;
-    say(&verdict)?;
-    say(&format!(
-        "Outputs in {}: report.html, table.md, table.csv, logs/*.csv, figures/*.svg and *.png",
-        final_dir.display()
-    ))?;
-    match run_failed(&refs) {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+/// `gantry paper`: the paper's experiment in two tables (gains as printed, fairly tuned) with
+/// their verdicts, figures and report, or its Monte Carlo campaign ([`crate::paper`]).
+pub fn paper(opt: &RunOptions, args: &crate::paper::PaperArgs) -> Result<(), CliError> {
+    crate::paper::paper(opt, args)
 }
 
 /// `gantry run`: one scenario file.
@@ -558,13 +387,18 @@ pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
             claims: &[],
             figures: &rendered,
             notes: &[],
+            sections: &[],
         });
         dir.write("report.html", html)?;
     }
     let final_dir = dir.commit()?;
     pb.finish_and_clear();
-    say(&format!("{table}{}", report::TABLE_NOTE))?;
-    say(&format!("Outputs in {}", final_dir.display()))?;
+    say(&format!("{table}{}", report::table_note(false).trim_end()))?;
+    let abs = crate::paper::absolute(&final_dir);
+    say(&format!("Outputs in {}", abs.display()))?;
+    if sc.output.report {
+        say(&format!("Report: {}", abs.join("report.html").display()))?;
+    }
     match run_failed(&refs) {
         Some(e) => Err(e),
         None => Ok(()),

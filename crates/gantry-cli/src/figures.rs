@@ -266,7 +266,7 @@ pub fn forces(runs: &[&RunResult], name: &str, title: &str) -> Figure {
                 .with(Series::dashed("u2", darker(c), pts(t, &cut(&tr.u2_n))).with_width(1));
             with_markers(p, &marks)
         };
-        let label = format!("{} on {}", kind(r).label(), r.scenario.reference_label);
+        let label = format!("{} on {}", crate::report::controller_label(kind(r)), r.scenario.reference_label);
         panels.push(make(label.clone(), 0, t0, t1));
         if zoom {
             let a = from(r, t1 - TAIL_S);
@@ -375,7 +375,7 @@ pub fn comparison(runs: &[&RunResult], name: &str, title: &str) -> Figure {
     for r in runs {
         let tr = &r.trace;
         let c = controller_color(kind(r));
-        let l = kind(r).label().to_string();
+        let l = crate::report::controller_label(kind(r)).to_string();
         let w = (0.25 / r.scenario.sim.ts_s).round().max(1.0) as usize;
         env_s.push((l.clone(), c, envelope(&tr.t_s, &tr.e_s_m, w)));
         env_x.push((l.clone(), c, envelope(&tr.t_s, &tr.e_x_m, w)));
@@ -565,7 +565,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
                      V's largest value over the last 10 % is {}, {:.1} decades lower: ε is the \
                      worst-case robust-term allowance of inequality (27), not the residual the \
                      run actually has.",
-                    kind(r).label(),
+                    crate::report::controller_label(kind(r)),
                     crate::plot::sci(floor),
                     crate::plot::sci(tail_v),
                     (floor / tail_v).log10()
@@ -574,7 +574,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
             let mut p = Panel::new(
                 format!(
                     "{}: V(t) ≤ bound (λ = {:.2} 1/s, ε = {} W) at {:.1} % of samples",
-                    kind(r).label(),
+                    crate::report::controller_label(kind(r)),
                     lam,
                     eps,
                     100.0 * within
@@ -618,7 +618,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
 /// The figures of a single `gantry run`.
 pub fn for_single_run(r: &RunResult) -> Vec<Figure> {
     let n = slug(&r.scenario.name);
-    let label = kind(r).label();
+    let label = crate::report::controller_label(kind(r));
     let mut figs = vec![
         run_overview(
             r,

@@ -47,6 +47,19 @@ pub struct ReportInput<'a> {
     pub figures: &'a [RenderedFigure],
     /// Free text paragraphs (notes, assumptions).
     pub notes: &'a [String],
+    /// Further sections after the verdict (the tuned table, the Monte Carlo summary).
+    pub sections: &'a [Section],
+}
+
+/// A further section of the report: anchor, heading and body (HTML, already escaped).
+#[derive(Clone, Debug)]
+pub struct Section {
+    /// Anchor id.
+    pub id: String,
+    /// Heading (plain text).
+    pub title: String,
+    /// Body, HTML.
+    pub body: String,
 }
 
 const STYLE: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1480px;\
@@ -91,10 +104,48 @@ pub fn html(inp: &ReportInput<'_>) -> String {
     if inp.runs.len() > 1 {
         verdict(&mut h, inp.claims);
     }
+    for sec in inp.sections {
+        let _ = writeln!(
+            h,
+            "<h2 id=\"{}\">{}</h2>\n{}",
+            esc(&sec.id),
+            esc(&sec.title),
+            sec.body
+        );
+        back_to_top(&mut h);
+    }
     figures(&mut h, inp.figures);
     bench(&mut h, inp.runs);
     gains(&mut h, inp.runs);
     scenarios(&mut h, inp.runs);
+    if !inp.figures.is_empty() {
+        let _ = writeln!(h, "<script>{ZOOM_JS}</script>");
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+/// A report without runs (the Monte Carlo campaign's): the heading, notes, `inp.sections`
+/// and the figures, with an index of both.
+pub fn page(inp: &ReportInput<'_>) -> String {
+    let mut h = String::new();
+    head(&mut h, inp);
+    h.push_str("<nav id=\"index\"><h2>Contents</h2><ul>");
+    for sec in inp.sections {
+        let _ = write!(h, "<li><a href=\"#{}\">{}</a></li>", esc(&sec.id), esc(&sec.title));
+    }
+    h.push_str("<li><a href=\"#figures\">Figures</a></li></ul></nav>\n");
+    for sec in inp.sections {
+        let _ = writeln!(
+            h,
+            "<h2 id=\"{}\">{}</h2>\n{}",
+            esc(&sec.id),
+            esc(&sec.title),
+            sec.body
+        );
+        back_to_top(&mut h);
+    }
+    figures(&mut h, inp.figures);
     if !inp.figures.is_empty() {
         let _ = writeln!(h, "<script>{ZOOM_JS}</script>");
     }
@@ -137,6 +188,9 @@ fn index(h: &mut String, inp: &ReportInput<'_>) {
     )];
     if several {
         sections.push(("verdict", "Verdict on the paper's claims"));
+    }
+    for sec in inp.sections {
+        sections.push((sec.id.as_str(), sec.title.as_str()));
     }
     sections.extend([
         ("figures", "Figures"),
@@ -198,7 +252,23 @@ fn results(h: &mut String, runs: &[&RunResult]) {
         }
         h.push_str("</table></div>\n");
     } else {
-        h.push_str("<h2 id=\"results\">Comparison table</h2>\n<div class=\"tw\"><table><tr>");
+        h.push_str("<h2 id=\"results\">Comparison table</h2>\n");
+        h.push_str(&table_html(runs));
+    }
+    for r in runs {
+        if let Some(d) = &r.divergence {
+            let _ = writeln!(h, "<p class=\"no\">{}</p>", esc(d));
+        }
+    }
+    back_to_top(h);
+}
+
+/// The comparison table of several runs as HTML (every column).
+pub fn table_html(runs: &[&RunResult]) -> String {
+    let mut h = String::new();
+    {
+        let h = &mut h;
+        h.push_str("<div class=\"tw\"><table><tr>");
         for hd in HEADERS {
             let _ = write!(h, "<th>{}</th>", esc(hd));
         }
@@ -232,12 +302,29 @@ fn results(h: &mut String, runs: &[&RunResult]) {
                     when both errors stay within 10 % of their final-quarter envelope.</p>\n",
         );
     }
-    for r in runs {
-        if let Some(d) = &r.divergence {
-            let _ = writeln!(h, "<p class=\"no\">{}</p>", esc(d));
-        }
+    h
+}
+
+/// The verdict as an HTML table (no heading).
+pub fn verdict_html(claims: &[Claim]) -> String {
+    let mut h = String::new();
+    h.push_str(
+        "<div class=\"tw\"><table><tr><th>reference</th><th>claim</th><th>result</th>\
+         <th>evidence (steady-state RMS)</th></tr>\n",
+    );
+    for c in claims {
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td class=\"{}\">{}</td><td>{}</td></tr>",
+            esc(&c.reference),
+            esc(&c.claim),
+            if c.holds { "ok" } else { "no" },
+            if c.holds { "holds" } else { "does not hold" },
+            esc(&c.evidence)
+        );
     }
-    back_to_top(h);
+    h.push_str("</table></div>\n");
+    h
 }
 
 fn verdict(h: &mut String, claims: &[Claim]) {
@@ -532,6 +619,7 @@ mod tests {
             claims: &[],
             figures: &figs,
             notes: &notes,
+            sections: &[],
         });
         let body = without_style(&h);
         for bad in [
@@ -604,6 +692,7 @@ mod tests {
             claims: &[],
             figures: &[],
             notes: &[],
+            sections: &[],
         });
         assert!(!h.contains("Comparison table") && !h.contains("verdict"));
         assert!(h.contains("<h2 id=\"results\">Results</h2>"));
@@ -620,6 +709,7 @@ mod tests {
             claims: &[],
             figures: &[],
             notes: &[],
+            sections: &[],
         });
         assert!(h.contains("open loop: no tracking metrics"));
         assert!(!h.contains("e_x RMS") && !h.contains("settle"));

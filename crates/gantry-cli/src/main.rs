@@ -34,10 +34,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run the paper's experiment: PD, CCC, RSCR and ARSCR on S1 and S2 (20 s each).
+    /// Run the paper's experiment: six laws on S1 and S2 (20 s each), as printed and tuned.
     ///
-    /// The eight runs (scenarios/paper/*.toml, built in) execute in parallel. Prints the
-    /// comparison table (max and RMS of e_s and e_x over the whole run and the steady-state
+    /// PD, CCC, RSCR, ARSCR (scenarios/paper/*.toml, built in), master-slave and LQG (not in
+    /// the paper), each with the gains as printed (table 1) and with the tuned gains of
+    /// scenarios/tuned/<bench>/<law>.toml (table 2), execute in parallel. Prints the
+    /// comparison tables (max and RMS of e_s and e_x over the whole run and the steady-state
     /// window [10, 20] s, peak force, settling time) and a verdict on the paper's claims
     /// computed from it. Writes into the output folder: report.html (self-contained),
     /// table.md, table.csv, table.txt, logs/<run>.csv, figures/*.svg and *.png, scenarios/.
@@ -65,6 +67,21 @@ enum Command {
         /// and encoder noise on) or `ideal` (the controllers' own model structure).
         #[arg(long, value_enum, default_value_t = Bench::Realistic)]
         bench: Bench,
+        /// Folder of the fairly tuned gains, <bench>/<law>.toml for the six laws (written by
+        /// `gantry tune`) [default: scenarios/tuned here, else the repository's].
+        #[arg(long, value_name = "DIR")]
+        tuned: Option<PathBuf>,
+        /// Instead of the tables: the robust verdict over N draws of the plant (the six tuned
+        /// laws on S1 and S2 per draw; ranges in docs/ASSUMPTIONS.md). Writes
+        /// monte_carlo.csv, a summary, a figure and report.html [default out: out/paper-mc].
+        #[arg(long, value_name = "N")]
+        monte_carlo: Option<u64>,
+        /// Seed of the Monte Carlo draws.
+        #[arg(long, value_name = "S", default_value_t = gantry_cli::montecarlo::DEFAULT_SEED, requires = "monte_carlo")]
+        seed: u64,
+        /// Print every column of the tables (the default fits 100 columns).
+        #[arg(long)]
+        wide: bool,
     },
     /// Run one scenario file and write its log, table, figures and report.
     ///
@@ -194,16 +211,28 @@ fn main() -> ExitCode {
             quiet,
             duration,
             bench,
-        } => app::paper(&RunOptions {
-            out,
-            force,
-            jobs,
-            quiet,
-            overrides: Overrides {
-                duration_s: duration,
+            tuned,
+            monte_carlo,
+            seed,
+            wide,
+        } => app::paper(
+            &RunOptions {
+                out,
+                force,
+                jobs,
+                quiet,
+                overrides: Overrides {
+                    duration_s: duration,
+                },
+                bench,
             },
-            bench,
-        }),
+            &gantry_cli::paper::PaperArgs {
+                tuned_dir: tuned,
+                monte_carlo,
+                seed,
+                wide,
+            },
+        ),
         Command::Run {
             scenario,
             out,

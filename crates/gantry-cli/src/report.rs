@@ -130,7 +130,7 @@ pub fn row(r: &RunResult) -> Vec<String> {
     vec![
         r.scenario.name.clone(),
         r.scenario.reference_label.clone(),
-        r.scenario.controller.kind().label().to_string(),
+        controller_label(r.scenario.controller.kind()).to_string(),
         um_c(m.es_whole().max_abs * 1e6, c),
         um_c(m.es_whole().rms * 1e6, c),
         um_c(m.ex_whole().max_abs * 1e6, c),
@@ -189,40 +189,130 @@ fn status(r: &RunResult) -> String {
     }
 }
 
-/// The table as aligned plain text (for the terminal).
-pub fn text_table(runs: &[&RunResult]) -> String {
-    let rows: Vec<Vec<String>> = runs.iter().map(|r| row(r)).collect();
-    let mut w: Vec<usize> = HEADERS.iter().map(|h| h.chars().count()).collect();
-    for r in &rows {
+/// The controller's name in tables and verdicts; LQG is marked as not from the paper.
+pub fn controller_label(k: ControllerKind) -> &'static str {
+    match k {
+        ControllerKind::Lqg => "LQG (not in paper)",
+        other => other.label(),
+    }
+}
+
+/// Width the terminal table, its footnote and the verdict fit in by default, characters.
+pub const TERMINAL_COLUMNS: usize = 100;
+
+/// Columns of the compact terminal table: indices into [`HEADERS`]/[`row`], and their short
+/// headers (errors in µm, force in N, as the line under the table says).
+const COMPACT: [(usize, &str); 8] = [
+    (1, "ref"),
+    (2, "controller"),
+    (8, "ss e_s RMS"),
+    (10, "ss e_x RMS"),
+    (3, "e_s max"),
+    (5, "e_x max"),
+    (17, "peak |u|"),
+    (22, "status"),
+];
+
+/// Printed under the compact table.
+pub const COMPACT_NOTE: &str = "Errors in µm (ss = steady-state window), peak |u| in N; \
+--wide prints every column (table.md and table.csv have them all). ";
+
+fn aligned(headers: &[String], rows: &[Vec<String>], left: &[bool]) -> String {
+    let mut w: Vec<usize> = headers.iter().map(|h| h.chars().count()).collect();
+    for r in rows {
         for (i, c) in r.iter().enumerate() {
             w[i] = w[i].max(c.chars().count());
         }
     }
     let mut s = String::new();
     let line = |cells: &[String], s: &mut String| {
+        let mut l = String::new();
         for (i, c) in cells.iter().enumerate() {
             let pad = w[i] - c.chars().count();
-            if i < 3 || i == cells.len() - 1 {
-                let _ = write!(s, "{c}{}", " ".repeat(pad));
+            if left[i] {
+                let _ = write!(l, "{c}{}", " ".repeat(pad));
             } else {
-                let _ = write!(s, "{}{c}", " ".repeat(pad));
+                let _ = write!(l, "{}{c}", " ".repeat(pad));
             }
             if i + 1 < cells.len() {
-                s.push_str("  ");
+                l.push_str("  ");
             }
         }
+        s.push_str(l.trim_end());
         s.push('\n');
     };
-    line(
-        &HEADERS.iter().map(|h| h.to_string()).collect::<Vec<_>>(),
-        &mut s,
-    );
+    line(headers, &mut s);
     let total: usize = w.iter().sum::<usize>() + 2 * (w.len() - 1);
     s.push_str(&"-".repeat(total));
     s.push('\n');
-    for r in &rows {
+    for r in rows {
         line(r, &mut s);
     }
+    s
+}
+
+/// The compact table for the terminal: reference, controller, the steady and maximum errors,
+/// peak force and status, fitting [`TERMINAL_COLUMNS`] for the paper's runs.
+pub fn text_table(runs: &[&RunResult]) -> String {
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let full = row(r);
+            COMPACT.iter().map(|(i, _)| full[*i].clone()).collect()
+        })
+        .collect();
+    let heads: Vec<String> = COMPACT.iter().map(|(_, h)| h.to_string()).collect();
+    let left: Vec<bool> = COMPACT
+        .iter()
+        .map(|(i, _)| *i < 3 || *i == HEADERS.len() - 1)
+        .collect();
+    aligned(&heads, &rows, &left)
+}
+
+/// Every column as aligned plain text (`--wide`, and `table.txt`).
+pub fn text_table_wide(runs: &[&RunResult]) -> String {
+    let rows: Vec<Vec<String>> = runs.iter().map(|r| row(r)).collect();
+    let heads: Vec<String> = HEADERS.iter().map(|h| h.to_string()).collect();
+    let left: Vec<bool> = (0..HEADERS.len())
+        .map(|i| i < 3 || i == HEADERS.len() - 1)
+        .collect();
+    aligned(&heads, &rows, &left)
+}
+
+/// `text` re-flowed into lines of at most `width` characters (words longer than that stay
+/// whole); paragraphs (`\n`) are kept.
+pub fn wrap(text: &str, width: usize) -> String {
+    let mut out = String::new();
+    for para in text.split('\n') {
+        let mut line = String::new();
+        for word in para.split_whitespace() {
+            let (n, m) = (line.chars().count(), word.chars().count());
+            if n > 0 && n + 1 + m > width {
+                out.push_str(&line);
+                out.push('\n');
+                line.clear();
+            }
+            if !line.is_empty() {
+                line.push(' ');
+            }
+            line.push_str(word);
+        }
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out.pop();
+    out
+}
+
+/// The footnote of the terminal table, wrapped to [`TERMINAL_COLUMNS`].
+pub fn table_note(wide: bool) -> String {
+    let text = if wide {
+        TABLE_NOTE.to_string()
+    } else {
+        format!("{COMPACT_NOTE}{TABLE_NOTE}")
+    };
+    let mut s = wrap(text.trim_end(), TERMINAL_COLUMNS);
+    s.push('\n');
     s
 }
 
@@ -264,7 +354,7 @@ pub fn csv_table(runs: &[&RunResult]) -> anyhow::Result<String> {
         w.write_record([
             r.scenario.name.clone(),
             r.scenario.reference_label.clone(),
-            r.scenario.controller.kind().label().to_string(),
+            controller_label(r.scenario.controller.kind()).to_string(),
             f(m.es_whole().max_abs * 1e6),
             f(m.es_whole().rms * 1e6),
             f(m.ex_whole().max_abs * 1e6),
@@ -316,6 +406,31 @@ fn find<'a>(runs: &[&'a RunResult], reference: &str, k: ControllerKind) -> Optio
         .find(|r| r.scenario.reference_label == reference && r.scenario.controller.kind() == k)
 }
 
+/// The paper's three claims, in words, in the order of [`claims_hold`].
+pub const CLAIMS: [&str; 3] = [
+    "CCC improves synchronisation but not tracking",
+    "RSCR improves both synchronisation and tracking",
+    "ARSCR is best after adaptation",
+];
+
+/// Whether each of the paper's claims ([`CLAIMS`]) holds for steady-state RMS errors `es`,
+/// `ex` of PD, CCC, RSCR, ARSCR (in that order; any unit). A non-finite error (a diverged run)
+/// makes every claim that needs it to be small fail.
+pub fn claims_hold(es: [f64; 4], ex: [f64; 4]) -> [bool; 3] {
+    let [pd, ccc, rscr, arscr] = [0, 1, 2, 3];
+    let finite = |i: usize| es[i].is_finite() && ex[i].is_finite();
+    let (cs, cx) = (es[ccc] / es[pd], ex[ccc] / ex[pd]);
+    let (rs, rx) = (es[rscr] / es[pd], ex[rscr] / ex[pd]);
+    let best = |v: &[f64; 4]| v[pd].min(v[ccc]).min(v[rscr]);
+    [
+        finite(ccc)
+            && cs < IMPROVES_BELOW
+            && (1.0 / LITTLE_EFFECT..=LITTLE_EFFECT).contains(&cx),
+        finite(rscr) && rs < IMPROVES_BELOW && rx < IMPROVES_BELOW,
+        finite(arscr) && es[arscr] < best(&es) && ex[arscr] < best(&ex),
+    ]
+}
+
 /// Checks the paper's three claims on every reference that has the four controllers, from the
 /// steady-state RMS errors: CCC improves synchronisation (`e_s` below [`IMPROVES_BELOW`]× PD) but
 /// not tracking (`e_x` within [`LITTLE_EFFECT`]× of PD either way); RSCR improves both; ARSCR
@@ -340,18 +455,20 @@ pub fn verdict(runs: &[&RunResult]) -> Vec<Claim> {
         };
         let es = |r: &RunResult| r.metrics.es_steady().rms;
         let ex = |r: &RunResult| r.metrics.ex_steady().rms;
+        let four = [pd, ccc, rscr, arscr];
+        let holds = claims_hold(four.map(es), four.map(ex));
         let (cs, cx) = (es(ccc) / es(pd), ex(ccc) / ex(pd));
         out.push(Claim {
             reference: rf.clone(),
-            claim: "CCC improves synchronisation but not tracking".into(),
-            holds: cs < IMPROVES_BELOW && (1.0 / LITTLE_EFFECT..=LITTLE_EFFECT).contains(&cx),
+            claim: CLAIMS[0].into(),
+            holds: holds[0],
             evidence: format!("vs PD: e_s RMS ×{cs:.2}, e_x RMS ×{cx:.2}"),
         });
         let (rs, rx) = (es(rscr) / es(pd), ex(rscr) / ex(pd));
         out.push(Claim {
             reference: rf.clone(),
-            claim: "RSCR improves both synchronisation and tracking".into(),
-            holds: rs < IMPROVES_BELOW && rx < IMPROVES_BELOW,
+            claim: CLAIMS[1].into(),
+            holds: holds[1],
             evidence: format!("vs PD: e_s RMS ×{rs:.2}, e_x RMS ×{rx:.2}"),
         });
         let others = [pd, ccc, rscr];
@@ -359,8 +476,8 @@ pub fn verdict(runs: &[&RunResult]) -> Vec<Claim> {
         let best_x = others.iter().map(|r| ex(r)).fold(f64::INFINITY, f64::min);
         out.push(Claim {
             reference: rf.clone(),
-            claim: "ARSCR is best after adaptation".into(),
-            holds: es(arscr) < best_s && ex(arscr) < best_x,
+            claim: CLAIMS[2].into(),
+            holds: holds[2],
             evidence: format!(
                 "ARSCR e_s RMS {} µm vs best other {} µm; e_x RMS {} µm vs best other {} µm",
                 um(es(arscr) * 1e6),
@@ -373,8 +490,58 @@ pub fn verdict(runs: &[&RunResult]) -> Vec<Claim> {
     out
 }
 
-/// The verdict as text lines.
+/// How LQG (not from the paper) compares with ARSCR on each reference that has both, from the
+/// steady-state RMS errors: one line per reference, ratios LQG / ARSCR (below 1: LQG better).
+pub fn lqg_vs_arscr(runs: &[&RunResult]) -> Vec<String> {
+    let mut refs: Vec<String> = Vec::new();
+    for r in runs {
+        if !refs.contains(&r.scenario.reference_label) {
+            refs.push(r.scenario.reference_label.clone());
+        }
+    }
+    let word = |ratio: f64| {
+        if !ratio.is_finite() {
+            "undefined"
+        } else if ratio < 1.0 / LITTLE_EFFECT {
+            "better"
+        } else if ratio > LITTLE_EFFECT {
+            "worse"
+        } else {
+            "about equal"
+        }
+    };
+    let mut out = Vec::new();
+    for rf in refs {
+        let (Some(l), Some(a)) = (
+            find(runs, &rf, ControllerKind::Lqg),
+            find(runs, &rf, ControllerKind::Arscr),
+        ) else {
+            continue;
+        };
+        let s = l.metrics.es_steady().rms / a.metrics.es_steady().rms;
+        let x = l.metrics.ex_steady().rms / a.metrics.ex_steady().rms;
+        out.push(format!(
+            "{rf}  LQG (not in paper) vs ARSCR: e_s RMS ×{s:.2} ({}), e_x RMS ×{x:.2} ({}); \
+             LQG {} / {} µm, ARSCR {} / {} µm",
+            word(s),
+            word(x),
+            um(l.metrics.es_steady().rms * 1e6),
+            um(l.metrics.ex_steady().rms * 1e6),
+            um(a.metrics.es_steady().rms * 1e6),
+            um(a.metrics.ex_steady().rms * 1e6),
+        ));
+    }
+    out
+}
+
+/// The verdict as text lines, at most [`TERMINAL_COLUMNS`] wide: each claim on one line, its
+/// evidence indented below; then the LQG comparison lines (`lqg`, from [`lqg_vs_arscr`]).
 pub fn verdict_text(claims: &[Claim], window: (f64, f64)) -> String {
+    verdict_text_with(claims, &[], window)
+}
+
+/// [`verdict_text`] with the LQG comparison lines.
+pub fn verdict_text_with(claims: &[Claim], lqg: &[String], window: (f64, f64)) -> String {
     let mut s = format!(
         "Verdict on the paper's claims (steady-state RMS over [{}, {}] s):\n",
         window.0, window.1
@@ -382,17 +549,28 @@ pub fn verdict_text(claims: &[Claim], window: (f64, f64)) -> String {
     for c in claims {
         let _ = writeln!(
             s,
-            "  {:<3} {:<50} {:<14} {}",
+            "  {:<3} {:<50} {}",
             c.reference,
             c.claim,
             if c.holds { "HOLDS" } else { "DOES NOT HOLD" },
-            c.evidence
         );
+        let ev = wrap(&c.evidence, TERMINAL_COLUMNS - 6);
+        for l in ev.lines() {
+            let _ = writeln!(s, "      {l}");
+        }
+    }
+    if !lqg.is_empty() {
+        s.push_str("Not a claim of the paper (LQG is not in the paper):\n");
+        for l in lqg {
+            for (i, w) in wrap(l, TERMINAL_COLUMNS - 6).lines().enumerate() {
+                let _ = writeln!(s, "{}{w}", if i == 0 { "  " } else { "      " });
+            }
+        }
     }
     s
 }
 
-pub use crate::html::{esc, html, RenderedFigure, ReportInput};
+pub use crate::html::{esc, html, page, table_html, verdict_html, RenderedFigure, ReportInput, Section};
 
 #[cfg(test)]
 mod tests {
@@ -460,6 +638,53 @@ mod tests {
     }
 
     #[test]
+    fn terminal_table_fits_100_columns_for_the_paper_runs() {
+        let mut runs = Vec::new();
+        for rf in ["s1", "s2"] {
+            for law in crate::tuned::LAWS {
+                let mut r = fake(law, 123.456e-6, 1234.5e-6);
+                r.scenario.name = format!("paper-{rf}-{law}");
+                r.scenario.reference_label = rf.to_uppercase();
+                r.divergence = (law == "ccc").then(|| "x diverged".to_string());
+                r.diverged_at_s = (law == "ccc").then_some(12.3456);
+                runs.push(r);
+            }
+        }
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let t = text_table(&refs);
+        for l in t.lines() {
+            assert!(l.chars().count() <= TERMINAL_COLUMNS, "{} chars: {l}", l.chars().count());
+        }
+        assert_eq!(t.lines().count(), 2 + 12, "{t}");
+        assert!(t.contains("LQG (not in paper)") && t.contains("diverged at 12.3456 s"), "{t}");
+        // --wide keeps every column; Markdown too.
+        let wide = text_table_wide(&refs);
+        assert!(HEADERS.iter().all(|h| wide.lines().next().unwrap().contains(h)));
+        assert!(wide.lines().next().unwrap().chars().count() > TERMINAL_COLUMNS);
+        assert!(markdown_table(&refs).contains("| paper-s2-lqg | S2 | LQG (not in paper) |"));
+        for note in [table_note(false), table_note(true)] {
+            assert!(note.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS), "{note}");
+            assert!(note.contains("settle"), "{note}");
+        }
+        // The verdict of either table and the LQG line fit too.
+        let v = verdict(&refs);
+        assert_eq!(v.len(), 6, "three claims on S1 and S2");
+        let lqg = lqg_vs_arscr(&refs);
+        assert_eq!(lqg.len(), 2);
+        assert!(lqg[0].contains("×1.00 (about equal)"), "{}", lqg[0]);
+        let text = verdict_text_with(&v, &lqg, (10.0, 20.0));
+        assert!(text.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS), "{text}");
+        assert_eq!(text.matches("HOLD").count(), 6, "{text}");
+    }
+
+    #[test]
+    fn wrap_keeps_words_and_width() {
+        let w = wrap("aaa bbb ccc\nddd", 7);
+        assert_eq!(w, "aaa bbb\nccc\nddd");
+        assert_eq!(wrap("averyveryverylongword x", 5), "averyveryverylongword\nx");
+    }
+
+    #[test]
     fn tables_have_a_row_per_run() {
         let runs = [fake("pd", 1e-6, 2e-6), fake("arscr", 0.5e-6, 1e-6)];
         let refs: Vec<&RunResult> = runs.iter().collect();
@@ -485,6 +710,7 @@ mod tests {
             claims: &[],
             figures: &[],
             notes: &[],
+            sections: &[],
         });
         assert!(html.contains("t &lt;&amp;&gt;"));
         assert!(html.contains("No reference has all four controllers"));

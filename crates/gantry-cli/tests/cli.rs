@@ -294,41 +294,58 @@ fn paper_writes_table_verdict_figures_and_a_self_contained_report() {
     let out = dir.path().join("paper");
     let o = run(&["paper", "--out", &out.display().to_string(), "--jobs", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    // Piped: no progress bar, nothing on stderr.
-    assert!(stderr(&o).is_empty(), "stderr: {}", stderr(&o));
+    // Piped: no progress bar; stderr holds at most the warning about placeholder tuned files.
+    for l in stderr(&o).lines() {
+        assert!(l.starts_with("warning: PROVISIONAL tuned gains"), "stderr: {l}");
+    }
     let s = stdout(&o);
     for c in [
         "PD",
         "CCC",
+        "Master-slave",
         "RSCR",
         "ARSCR",
-        "ss e_s RMS (µm)",
-        "peak |u| (N)",
-        "settle (s)",
+        "LQG (not in paper)",
+        "ss e_s RMS",
+        "peak |u|",
+        "Table 1 — the paper's gains as printed",
+        "Table 2 — every law fairly tuned",
+        "LQG (not in paper) vs ARSCR",
     ] {
         assert!(s.contains(c), "{c} missing:\n{s}");
     }
-    assert_eq!(
-        s.lines().filter(|l| l.starts_with("paper-s")).count(),
-        8,
-        "{s}"
-    );
+    for l in s.lines() {
+        assert!(l.chars().count() <= 100, "{} columns: {l}", l.chars().count());
+    }
     assert_eq!(
         s.lines()
             .filter(|l| l.contains("HOLDS") || l.contains("DOES NOT HOLD"))
             .count(),
-        6,
-        "three claims on S1 and S2:\n{s}"
+        12,
+        "three claims on S1 and S2, for both tables:\n{s}"
     );
-    for f in ["table.md", "table.csv", "table.txt", "report.html"] {
+    let last = s.lines().last().unwrap();
+    let report = last.strip_prefix("Report: ").expect(last);
+    assert!(Path::new(report).is_absolute() && Path::new(report).is_file(), "{last}");
+    for f in [
+        "table.md",
+        "table.csv",
+        "table-tuned.md",
+        "table-tuned.csv",
+        "table.txt",
+        "report.html",
+    ] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    let md = fs::read_to_string(out.join("table.md")).unwrap();
-    assert_eq!(md.lines().count(), 10, "header, rule and 8 rows:\n{md}");
+    for f in ["table.md", "table-tuned.md"] {
+        let md = fs::read_to_string(out.join(f)).unwrap();
+        assert_eq!(md.lines().count(), 14, "{f}: header, rule and 12 rows:\n{md}");
+        assert!(md.contains("| LQG (not in paper) |"), "{md}");
+    }
     let csv = fs::read_to_string(out.join("table.csv")).unwrap();
     assert!(csv.starts_with("run,reference,controller,es_max_um"));
     for run in ["s1", "s2"] {
-        for c in ["pd", "ccc", "rscr", "arscr"] {
+        for c in ["pd", "ccc", "master_slave", "rscr", "arscr", "lqg"] {
             let log = out.join(format!("logs/paper-{run}-{c}.csv"));
             let n = fs::read_to_string(&log).unwrap().lines().count();
             assert_eq!(n, 40_002, "{}", log.display());
@@ -351,6 +368,8 @@ fn paper_writes_table_verdict_figures_and_a_self_contained_report() {
         "estimates_s2",
         "lyapunov_s1",
         "lyapunov_s2",
+        "run_s1_lqg",
+        "run_s2_master_slave",
     ] {
         let png = fs::read(out.join(format!("figures/{fig}.png"))).unwrap();
         assert_eq!(&png[1..4], b"PNG", "{fig}");
@@ -367,7 +386,9 @@ fn paper_writes_table_verdict_figures_and_a_self_contained_report() {
         "K1 (1/s)",
         "Γ (diag)",
         "β (–)",
-        "preset = &quot;paper_true_bench&quot;",
+        "paper_true_bench",
+        "Table 2 — every law fairly tuned",
+        "LQG (not in paper) against ARSCR",
     ] {
         assert!(html.contains(needle), "{needle} missing in the report");
     }
