@@ -266,7 +266,11 @@ pub fn forces(runs: &[&RunResult], name: &str, title: &str) -> Figure {
                 .with(Series::dashed("u2", darker(c), pts(t, &cut(&tr.u2_n))).with_width(1));
             with_markers(p, &marks)
         };
-        let label = format!("{} on {}", crate::report::controller_label(kind(r)), r.scenario.reference_label);
+        let label = format!(
+            "{} on {}",
+            crate::report::controller_label(kind(r)),
+            r.scenario.reference_label
+        );
         panels.push(make(label.clone(), 0, t0, t1));
         if zoom {
             let a = from(r, t1 - TAIL_S);

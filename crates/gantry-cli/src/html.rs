@@ -132,7 +132,12 @@ pub fn page(inp: &ReportInput<'_>) -> String {
     head(&mut h, inp);
     h.push_str("<nav id=\"index\"><h2>Contents</h2><ul>");
     for sec in inp.sections {
-        let _ = write!(h, "<li><a href=\"#{}\">{}</a></li>", esc(&sec.id), esc(&sec.title));
+        let _ = write!(
+            h,
+            "<li><a href=\"#{}\">{}</a></li>",
+            esc(&sec.id),
+            esc(&sec.title)
+        );
     }
     h.push_str("<li><a href=\"#figures\">Figures</a></li></ul></nav>\n");
     for sec in inp.sections {

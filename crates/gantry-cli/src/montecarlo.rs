@@ -38,16 +38,46 @@ pub const DEFAULT_MC_OUT: &str = "out/paper-mc";
 /// (log-normal around the true bench, σ = 0.1), friction (uniform ±33 % viscous, ±33 %
 /// Coulomb), torsional stiffness (normal, 10 %), the end-effector's position along the beam.
 pub const PLANT_FIELDS: [(&str, &str); 10] = [
-    ("plant.m1_kg", "{ dist = \"log_normal\", median = 32.0, sigma = 0.1 }"),
-    ("plant.m2_kg", "{ dist = \"log_normal\", median = 28.0, sigma = 0.1 }"),
-    ("plant.mb_kg", "{ dist = \"log_normal\", median = 4.46, sigma = 0.1 }"),
-    ("plant.mh_kg", "{ dist = \"uniform\", low = 1.5, high = 3.0 }"),
-    ("plant.viscous_n_s_per_m[0]", "{ dist = \"uniform\", low = 60.0, high = 120.0 }"),
-    ("plant.viscous_n_s_per_m[1]", "{ dist = \"uniform\", low = 57.0, high = 113.0 }"),
-    ("plant.coulomb_n[0]", "{ dist = \"uniform\", low = 120.0, high = 240.0 }"),
-    ("plant.coulomb_n[1]", "{ dist = \"uniform\", low = 73.0, high = 147.0 }"),
-    ("plant.kr_nm_per_rad", "{ dist = \"normal\", mean = 9500.0, std = 950.0 }"),
-    ("end_effector.position_m", "{ dist = \"uniform\", low = -0.3, high = 0.3 }"),
+    (
+        "plant.m1_kg",
+        "{ dist = \"log_normal\", median = 32.0, sigma = 0.1 }",
+    ),
+    (
+        "plant.m2_kg",
+        "{ dist = \"log_normal\", median = 28.0, sigma = 0.1 }",
+    ),
+    (
+        "plant.mb_kg",
+        "{ dist = \"log_normal\", median = 4.46, sigma = 0.1 }",
+    ),
+    (
+        "plant.mh_kg",
+        "{ dist = \"uniform\", low = 1.5, high = 3.0 }",
+    ),
+    (
+        "plant.viscous_n_s_per_m[0]",
+        "{ dist = \"uniform\", low = 60.0, high = 120.0 }",
+    ),
+    (
+        "plant.viscous_n_s_per_m[1]",
+        "{ dist = \"uniform\", low = 57.0, high = 113.0 }",
+    ),
+    (
+        "plant.coulomb_n[0]",
+        "{ dist = \"uniform\", low = 120.0, high = 240.0 }",
+    ),
+    (
+        "plant.coulomb_n[1]",
+        "{ dist = \"uniform\", low = 73.0, high = 147.0 }",
+    ),
+    (
+        "plant.kr_nm_per_rad",
+        "{ dist = \"normal\", mean = 9500.0, std = 950.0 }",
+    ),
+    (
+        "end_effector.position_m",
+        "{ dist = \"uniform\", low = -0.3, high = 0.3 }",
+    ),
 ];
 
 /// The fields drawn on the realistic bench only: the payload added at 12 s, the current loop's
@@ -210,7 +240,10 @@ pub fn sweep_text(bench: Bench, draws: u64, seed: u64, duration_s: Option<f64>) 
     let _ = writeln!(s, "name = \"paper-monte-carlo-{}\"", bench.label());
     let bases: Vec<String> = REFERENCES
         .iter()
-        .flat_map(|rf| LAWS.iter().map(move |l| format!("\"scenarios/mc-{rf}-{l}.toml\"")))
+        .flat_map(|rf| {
+            LAWS.iter()
+                .map(move |l| format!("\"scenarios/mc-{rf}-{l}.toml\""))
+        })
         .collect();
     let _ = writeln!(s, "base = [{}]", bases.join(", "));
     if let Some(d) = duration_s {
@@ -530,7 +563,10 @@ pub fn summary_text(s: &Summary) -> String {
         "Steady-state RMS errors in µm over {} draws of the plant (median, 5–95 % range).",
         s.draws
     );
-    let _ = writeln!(out, "Fraction of draws in which each of the paper's claims holds:");
+    let _ = writeln!(
+        out,
+        "Fraction of draws in which each of the paper's claims holds:"
+    );
     let pct = |k: usize| 100.0 * k as f64 / s.draws.max(1) as f64;
     for (i, rf) in REFERENCES.iter().enumerate() {
         for (c, k) in report::CLAIMS.iter().zip(s.claims[i]) {
@@ -551,7 +587,10 @@ pub fn summary_text(s: &Summary) -> String {
             pct(b),
             n = s.draws
         );
-        for (i, l) in report::wrap(&line, TERMINAL_COLUMNS - 6).lines().enumerate() {
+        for (i, l) in report::wrap(&line, TERMINAL_COLUMNS - 6)
+            .lines()
+            .enumerate()
+        {
             let _ = writeln!(out, "{}{l}", if i == 0 { "  " } else { "      " });
         }
     }
@@ -612,9 +651,7 @@ pub fn figure(s: &Summary, name: &str) -> Figure {
 
 fn cli_error(e: CampaignError) -> CliError {
     match e {
-        CampaignError::BadInput(l) => {
-            CliError::BadInput(Box::new(crate::campaign::diagnostic(*l)))
-        }
+        CampaignError::BadInput(l) => CliError::BadInput(Box::new(crate::campaign::diagnostic(*l))),
         CampaignError::BadOption(m) => CliError::BadOption(m),
         CampaignError::Output(m) => CliError::Output(anyhow::anyhow!(m)),
     }
@@ -672,10 +709,13 @@ pub fn run_paper_mc(
     )
     .map_err(cli_error)?;
     let wall_s = t0.elapsed().as_secs_f64();
-    let summary = summarize(&table, n as usize).map_err(|e| CliError::Output(anyhow::anyhow!(e)))?;
+    let summary =
+        summarize(&table, n as usize).map_err(|e| CliError::Output(anyhow::anyhow!(e)))?;
     dir.write(
         "monte_carlo.csv",
-        table.to_csv().map_err(|e| CliError::Output(anyhow::anyhow!(e)))?,
+        table
+            .to_csv()
+            .map_err(|e| CliError::Output(anyhow::anyhow!(e)))?,
     )?;
     let md = format!(
         "{}\n{}",
@@ -688,7 +728,11 @@ pub fn run_paper_mc(
         summary_csv(&summary).map_err(|e| CliError::Output(anyhow::anyhow!(e)))?,
     )?;
     let fig = figure(&summary, "monte_carlo");
-    let rendered = app::render_all(std::slice::from_ref(&fig), &dir, &indicatif::ProgressBar::hidden())?;
+    let rendered = app::render_all(
+        std::slice::from_ref(&fig),
+        &dir,
+        &indicatif::ProgressBar::hidden(),
+    )?;
     let fields: Vec<String> = PLANT_FIELDS
         .iter()
         .chain(if opt.bench == Bench::Realistic {
@@ -795,7 +839,14 @@ mod tests {
             .collect();
         let mut rows = Vec::new();
         // e_s, e_x per law: pd, ccc, master_slave, rscr, arscr, lqg.
-        let good = [(100.0, 300.0), (40.0, 310.0), (90.0, 90.0), (20.0, 20.0), (1.0, 3.0), (0.5, 5.0)];
+        let good = [
+            (100.0, 300.0),
+            (40.0, 310.0),
+            (90.0, 90.0),
+            (20.0, 20.0),
+            (1.0, 3.0),
+            (0.5, 5.0),
+        ];
         for i in 0..24 {
             let (base, draw) = (i / 2, i % 2);
             let law = base % 6;
@@ -814,15 +865,25 @@ mod tests {
             c.extend(["0"; 7].iter().map(|s| s.to_string()));
             rows.push((i, c));
         }
-        let t = gantry_campaign::Table { columns: cols, rows };
+        let t = gantry_campaign::Table {
+            columns: cols,
+            rows,
+        };
         let s = summarize(&t, 2).unwrap();
-        assert_eq!(s.claims[0], [2, 2, 1], "S1: ARSCR's claim fails in the diverged draw");
+        assert_eq!(
+            s.claims[0],
+            [2, 2, 1],
+            "S1: ARSCR's claim fails in the diverged draw"
+        );
         assert_eq!(s.claims[1], [2, 2, 2]);
         assert_eq!(s.lqg_better[1], [2, 0], "LQG below ARSCR in e_s only");
         assert_eq!(s.laws[0][4].diverged, 1);
         assert_eq!(s.laws[0][4].es[1], f64::INFINITY);
         let text = summary_text(&s);
-        assert!(text.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS), "{text}");
+        assert!(
+            text.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS),
+            "{text}"
+        );
         assert!(text.contains("LQG (not in paper)"));
         assert!(summary_markdown(&s).contains("| S1 | ARSCR | diverged | 1.00 – diverged |"));
     }

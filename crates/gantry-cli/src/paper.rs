@@ -217,7 +217,13 @@ fn figures_of(printed: &[&RunResult]) -> Vec<Figure> {
     for r in printed {
         let k = r.scenario.controller.kind();
         let rf = r.scenario.reference_label.as_str();
-        let law = r.scenario.name.rsplit('-').next().unwrap_or("run").to_string();
+        let law = r
+            .scenario
+            .name
+            .rsplit('-')
+            .next()
+            .unwrap_or("run")
+            .to_string();
         let (stem, cf) = match fig_no(rf, k) {
             Some((stem, no)) if no != "–" => (stem.to_string(), format!("cf. paper Fig. {no}")),
             Some((stem, _)) => (stem.to_string(), "not in the paper".to_string()),
@@ -348,9 +354,9 @@ pub fn paper(opt: &RunOptions, args: &PaperArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::RunFailed(format!("a paper run was rejected: {e}")))?;
     for (i, same) in same_as.iter().enumerate() {
         if let Some(j) = *same {
-            let mut r = results[j].clone().ok_or_else(|| {
-                CliError::Output(anyhow::anyhow!("run {j} has no result"))
-            })?;
+            let mut r = results[j]
+                .clone()
+                .ok_or_else(|| CliError::Output(anyhow::anyhow!("run {j} has no result")))?;
             strip(&mut r);
             r.scenario = runs[i].scenario.clone();
             results[i] = Some(r);
@@ -525,15 +531,17 @@ mod tests {
     fn composed_realistic_scenario_equals_the_bench_applied() {
         for law in LAWS {
             let text = compose("s1", "x", "d", &printed_controller(law), Bench::Realistic);
-            let sc = scenario::load_str("x", "x", &text, Path::new("."), Overrides::default())
-                .unwrap();
+            let sc =
+                scenario::load_str("x", "x", &text, Path::new("."), Overrides::default()).unwrap();
             let ideal = compose("s1", "x", "d", &printed_controller(law), Bench::Ideal);
             let mut base =
-                scenario::load_str("x", "x", &ideal, Path::new("."), Overrides::default())
-                    .unwrap();
+                scenario::load_str("x", "x", &ideal, Path::new("."), Overrides::default()).unwrap();
             Bench::Realistic.apply(&mut base);
             assert_eq!(format!("{:?}", sc.sim), format!("{:?}", base.sim), "{law}");
-            assert_eq!(sc.controller.kind().label(), law_label(law).split(' ').next().unwrap());
+            assert_eq!(
+                sc.controller.kind().label(),
+                law_label(law).split(' ').next().unwrap()
+            );
         }
     }
 
@@ -546,7 +554,10 @@ mod tests {
         let names: Vec<&str> = runs.iter().map(|r| r.scenario.name.as_str()).collect();
         assert!(names.contains(&"paper-s2-lqg") && names.contains(&"tuned-s1-master_slave"));
         // The printed paper laws keep the paper's scenario gains.
-        let pd = runs.iter().find(|r| r.scenario.name == "paper-s1-pd").unwrap();
+        let pd = runs
+            .iter()
+            .find(|r| r.scenario.name == "paper-s1-pd")
+            .unwrap();
         let built_in = scenario::load_str(
             "p",
             "p",

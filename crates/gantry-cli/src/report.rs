@@ -423,9 +423,7 @@ pub fn claims_hold(es: [f64; 4], ex: [f64; 4]) -> [bool; 3] {
     let (rs, rx) = (es[rscr] / es[pd], ex[rscr] / ex[pd]);
     let best = |v: &[f64; 4]| v[pd].min(v[ccc]).min(v[rscr]);
     [
-        finite(ccc)
-            && cs < IMPROVES_BELOW
-            && (1.0 / LITTLE_EFFECT..=LITTLE_EFFECT).contains(&cx),
+        finite(ccc) && cs < IMPROVES_BELOW && (1.0 / LITTLE_EFFECT..=LITTLE_EFFECT).contains(&cx),
         finite(rscr) && rs < IMPROVES_BELOW && rx < IMPROVES_BELOW,
         finite(arscr) && es[arscr] < best(&es) && ex[arscr] < best(&ex),
     ]
@@ -570,7 +568,9 @@ pub fn verdict_text_with(claims: &[Claim], lqg: &[String], window: (f64, f64)) -
     s
 }
 
-pub use crate::html::{esc, html, page, table_html, verdict_html, RenderedFigure, ReportInput, Section};
+pub use crate::html::{
+    esc, html, page, table_html, verdict_html, RenderedFigure, ReportInput, Section,
+};
 
 #[cfg(test)]
 mod tests {
@@ -653,17 +653,29 @@ mod tests {
         let refs: Vec<&RunResult> = runs.iter().collect();
         let t = text_table(&refs);
         for l in t.lines() {
-            assert!(l.chars().count() <= TERMINAL_COLUMNS, "{} chars: {l}", l.chars().count());
+            assert!(
+                l.chars().count() <= TERMINAL_COLUMNS,
+                "{} chars: {l}",
+                l.chars().count()
+            );
         }
         assert_eq!(t.lines().count(), 2 + 12, "{t}");
-        assert!(t.contains("LQG (not in paper)") && t.contains("diverged at 12.3456 s"), "{t}");
+        assert!(
+            t.contains("LQG (not in paper)") && t.contains("diverged at 12.3456 s"),
+            "{t}"
+        );
         // --wide keeps every column; Markdown too.
         let wide = text_table_wide(&refs);
-        assert!(HEADERS.iter().all(|h| wide.lines().next().unwrap().contains(h)));
+        assert!(HEADERS
+            .iter()
+            .all(|h| wide.lines().next().unwrap().contains(h)));
         assert!(wide.lines().next().unwrap().chars().count() > TERMINAL_COLUMNS);
         assert!(markdown_table(&refs).contains("| paper-s2-lqg | S2 | LQG (not in paper) |"));
         for note in [table_note(false), table_note(true)] {
-            assert!(note.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS), "{note}");
+            assert!(
+                note.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS),
+                "{note}"
+            );
             assert!(note.contains("settle"), "{note}");
         }
         // The verdict of either table and the LQG line fit too.
@@ -673,7 +685,10 @@ mod tests {
         assert_eq!(lqg.len(), 2);
         assert!(lqg[0].contains("×1.00 (about equal)"), "{}", lqg[0]);
         let text = verdict_text_with(&v, &lqg, (10.0, 20.0));
-        assert!(text.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS), "{text}");
+        assert!(
+            text.lines().all(|l| l.chars().count() <= TERMINAL_COLUMNS),
+            "{text}"
+        );
         assert_eq!(text.matches("HOLD").count(), 6, "{text}");
     }
 
@@ -681,7 +696,10 @@ mod tests {
     fn wrap_keeps_words_and_width() {
         let w = wrap("aaa bbb ccc\nddd", 7);
         assert_eq!(w, "aaa bbb\nccc\nddd");
-        assert_eq!(wrap("averyveryverylongword x", 5), "averyveryverylongword\nx");
+        assert_eq!(
+            wrap("averyveryverylongword x", 5),
+            "averyveryverylongword\nx"
+        );
     }
 
     #[test]

@@ -38,7 +38,9 @@ pub fn default_dir() -> PathBuf {
     if local.is_dir() {
         local.to_path_buf()
     } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(TUNED_DIR)
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(TUNED_DIR)
     }
 }
 
@@ -75,9 +77,8 @@ pub fn load(dir: &Path, bench: Bench, law: &'static str) -> Result<Tuned, Box<Di
     let base = path.parent().unwrap_or(Path::new("."));
     let sc = scenario::load_str(&file, law, &src, base, Overrides::default())
         .map_err(|d| with_help(*d))?;
-    let doc: toml::Table = toml::from_str(&src).map_err(|e| {
-        with_help(Diagnostic::file_level(&file, format!("invalid TOML: {e}")))
-    })?;
+    let doc: toml::Table = toml::from_str(&src)
+        .map_err(|e| with_help(Diagnostic::file_level(&file, format!("invalid TOML: {e}"))))?;
     let controller = match doc.get("controller") {
         Some(toml::Value::Table(t)) => t.clone(),
         _ => {
@@ -87,7 +88,10 @@ pub fn load(dir: &Path, bench: Bench, law: &'static str) -> Result<Tuned, Box<Di
             )))
         }
     };
-    let kind = controller.get("kind").and_then(|v| v.as_str()).unwrap_or("");
+    let kind = controller
+        .get("kind")
+        .and_then(|v| v.as_str())
+        .unwrap_or("");
     if kind != law {
         let span = crate::locate::locate(&src, "controller.kind").map(|l| l.span);
         return Err(with_help(Diagnostic {
@@ -164,7 +168,10 @@ mod tests {
         let d = dir_with("pd", &GOOD.replace("7.0e5", "-7.0e5"));
         let e = load(d.path(), Bench::Realistic, "pd").unwrap_err();
         assert!(e.file.ends_with("pd.toml"));
-        assert!(e.message.contains("-700000") || e.message.contains("-7"), "{e:?}");
+        assert!(
+            e.message.contains("-700000") || e.message.contains("-7"),
+            "{e:?}"
+        );
         assert!(e.span.is_some(), "located: {e:?}");
         assert!(e.help.as_deref().unwrap().contains("gantry tune"), "{e:?}");
         // The right file of another law.
@@ -186,7 +193,10 @@ mod tests {
         let t = load(d.path(), Bench::Realistic, "pd").unwrap();
         assert!(t.provisional);
         let w = provisional_warning(&[t]).unwrap();
-        assert!(w.contains("PROVISIONAL") && w.contains("pd.toml") && w.contains("realistic/"), "{w}");
+        assert!(
+            w.contains("PROVISIONAL") && w.contains("pd.toml") && w.contains("realistic/"),
+            "{w}"
+        );
     }
 
     #[test]

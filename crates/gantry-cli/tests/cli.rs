@@ -296,7 +296,10 @@ fn paper_writes_table_verdict_figures_and_a_self_contained_report() {
     assert!(o.status.success(), "{}", stderr(&o));
     // Piped: no progress bar; stderr holds at most the warning about placeholder tuned files.
     for l in stderr(&o).lines() {
-        assert!(l.starts_with("warning: PROVISIONAL tuned gains"), "stderr: {l}");
+        assert!(
+            l.starts_with("warning: PROVISIONAL tuned gains"),
+            "stderr: {l}"
+        );
     }
     let s = stdout(&o);
     for c in [
@@ -315,7 +318,11 @@ fn paper_writes_table_verdict_figures_and_a_self_contained_report() {
         assert!(s.contains(c), "{c} missing:\n{s}");
     }
     for l in s.lines() {
-        assert!(l.chars().count() <= 100, "{} columns: {l}", l.chars().count());
+        assert!(
+            l.chars().count() <= 100,
+            "{} columns: {l}",
+            l.chars().count()
+        );
     }
     assert_eq!(
         s.lines()
@@ -326,7 +333,10 @@ fn paper_writes_table_verdict_figures_and_a_self_contained_report() {
     );
     let last = s.lines().last().unwrap();
     let report = last.strip_prefix("Report: ").expect(last);
-    assert!(Path::new(report).is_absolute() && Path::new(report).is_file(), "{last}");
+    assert!(
+        Path::new(report).is_absolute() && Path::new(report).is_file(),
+        "{last}"
+    );
     for f in [
         "table.md",
         "table.csv",
@@ -339,7 +349,11 @@ fn paper_writes_table_verdict_figures_and_a_self_contained_report() {
     }
     for f in ["table.md", "table-tuned.md"] {
         let md = fs::read_to_string(out.join(f)).unwrap();
-        assert_eq!(md.lines().count(), 14, "{f}: header, rule and 12 rows:\n{md}");
+        assert_eq!(
+            md.lines().count(),
+            14,
+            "{f}: header, rule and 12 rows:\n{md}"
+        );
         assert!(md.contains("| LQG (not in paper) |"), "{md}");
     }
     let csv = fs::read_to_string(out.join("table.csv")).unwrap();

@@ -69,17 +69,27 @@ fn monte_carlo_is_deterministic_for_a_seed() {
         assert!(head.split(',').any(|c| c == col), "{col} missing: {head}");
     }
     // Paired: draw k is the same plant for every law (the drawn cells match across bases).
-    let rows: Vec<Vec<&str>> = csv_a.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let rows: Vec<Vec<&str>> = csv_a
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     let m1 = head.split(',').position(|c| c == "plant.m1_kg").unwrap();
     for r in &rows {
         let draw: usize = r[2].parse().unwrap();
         assert_eq!(r[m1], rows[draw][m1], "{r:?}");
     }
     let s = stdout(&oa);
-    assert!(s.contains("LQG (not in paper)") && s.contains("ARSCR is best"), "{s}");
+    assert!(
+        s.contains("LQG (not in paper)") && s.contains("ARSCR is best"),
+        "{s}"
+    );
     assert!(s.lines().all(|l| l.chars().count() <= 100), "{s}");
     let last = s.lines().last().unwrap();
-    assert!(last.starts_with("Report: /") && last.ends_with("report.html"), "{last}");
+    assert!(
+        last.starts_with("Report: /") && last.ends_with("report.html"),
+        "{last}"
+    );
     for f in [
         "monte_carlo_summary.md",
         "monte_carlo_summary.csv",
@@ -92,7 +102,11 @@ fn monte_carlo_is_deterministic_for_a_seed() {
         assert!(a.join(f).is_file(), "{f}");
     }
     let md = fs::read_to_string(a.join("monte_carlo_summary.md")).unwrap();
-    assert_eq!(md.matches("| S1 |").count(), 6 + 4, "6 laws + 3 claims + LQG line:\n{md}");
+    assert_eq!(
+        md.matches("| S1 |").count(),
+        6 + 4,
+        "6 laws + 3 claims + LQG line:\n{md}"
+    );
 }
 
 /// Peak resident memory of one command, kB (GNU time's `%M`).
@@ -147,7 +161,11 @@ fn monte_carlo_bad_n_is_refused_with_the_option_named() {
     for n in ["0", "100001"] {
         let o = mc(&out, n, "1", &[]);
         assert_eq!(o.status.code(), Some(2), "{n}");
-        assert!(stderr(&o).contains(&format!("--monte-carlo {n}")), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("--monte-carlo {n}")),
+            "{}",
+            stderr(&o)
+        );
         assert!(!out.exists(), "nothing written for {n}");
     }
     let o = mc(&out, "x", "1", &[]);
@@ -169,7 +187,10 @@ fn paper_with_a_missing_or_invalid_tuned_file_is_a_located_error() {
     let o = run(&["paper", "--tuned", &t, "--out", &out, "--duration", "0.1"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    assert!(e.contains("realistic/pd.toml") && e.contains("gantry tune"), "{e}");
+    assert!(
+        e.contains("realistic/pd.toml") && e.contains("gantry tune"),
+        "{e}"
+    );
     assert!(!Path::new(&out).exists());
     // Copy the repository's files, then break one field of one of them.
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/tuned/realistic");
@@ -179,10 +200,17 @@ fn paper_with_a_missing_or_invalid_tuned_file_is_a_located_error() {
     }
     let rscr = tuned.join("realistic/rscr.toml");
     let text = fs::read_to_string(&rscr).unwrap();
-    fs::write(&rscr, text.replace("kind = \"rscr\"", "kind = \"rscr\"\nbogus = 1")).unwrap();
+    fs::write(
+        &rscr,
+        text.replace("kind = \"rscr\"", "kind = \"rscr\"\nbogus = 1"),
+    )
+    .unwrap();
     let o = run(&["paper", "--tuned", &t, "--out", &out, "--duration", "0.1"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    assert!(e.contains("realistic/rscr.toml:") && e.contains("bogus"), "{e}");
+    assert!(
+        e.contains("realistic/rscr.toml:") && e.contains("bogus"),
+        "{e}"
+    );
     assert!(!Path::new(&out).exists());
 }
