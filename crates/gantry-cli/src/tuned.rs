@@ -59,7 +59,11 @@ pub fn load(dir: &Path, bench: Bench, law: &'static str) -> Result<Tuned, Box<Di
     let path = dir.join(bench.label()).join(format!("{law}.toml"));
     let file = path.display().to_string();
     let with_help = |mut d: Diagnostic| {
-        d.help.get_or_insert_with(|| help(bench, law));
+        let tune = help(bench, law);
+        d.help = Some(match d.help.take() {
+            Some(h) => format!("{h}; {tune}"),
+            None => tune,
+        });
         Box::new(d)
     };
     let src = std::fs::read(&path)
