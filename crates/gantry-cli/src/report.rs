@@ -533,12 +533,12 @@ pub fn lqg_vs_arscr(runs: &[&RunResult]) -> Vec<String> {
 }
 
 /// The verdict as text lines, at most [`TERMINAL_COLUMNS`] wide: each claim on one line, its
-/// evidence indented below; then the LQG comparison lines (`lqg`, from [`lqg_vs_arscr`]).
+/// evidence indented below.
 pub fn verdict_text(claims: &[Claim], window: (f64, f64)) -> String {
     verdict_text_with(claims, &[], window)
 }
 
-/// [`verdict_text`] with the LQG comparison lines.
+/// [`verdict_text`] followed by the LQG comparison lines `lqg` (from [`lqg_vs_arscr`]).
 pub fn verdict_text_with(claims: &[Claim], lqg: &[String], window: (f64, f64)) -> String {
     let mut s = format!(
         "Verdict on the paper's claims (steady-state RMS over [{}, {}] s):\n",
