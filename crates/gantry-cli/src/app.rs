@@ -12,7 +12,7 @@ use crate::figures;
 use crate::outdir::{OutOptions, Owner, StagedDir};
 use crate::plot::Figure;
 use crate::report::{self, RenderedFigure, ReportInput};
-use crate::run::{run, RunResult};
+use crate::run::{self, RunResult};
 use crate::say::{note, say};
 use crate::scenario::{self, Overrides, Scenario};
 
@@ -74,15 +74,38 @@ pub struct RunOptions {
     pub force: bool,
     /// Bench of `gantry paper` (ignored by the other commands).
     pub bench: crate::bench::Bench,
+    /// Format of the full-rate logs (`--log-format`).
+    pub log_format: LogFormat,
+}
+
+/// Format of the full-rate run logs (`--log-format`); columns and units in docs/LOGS.md.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    /// CSV, one row per sample, shortest round-trip numbers.
+    #[default]
+    Csv,
+    /// No log file (tables, figures and report only).
+    None,
+}
+
+impl LogFormat {
+    /// File extension of the format.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Self::Csv | Self::None => "csv",
+        }
+    }
 }
 
 /// Most worker threads `--jobs` accepts.
 pub const MAX_JOBS: usize = 256;
 
-/// Memory a run holds per sample until its outputs are written (log row, figure columns and
-/// the copy made for a thinned CSV), bytes. Measured: `gantry paper` peaks at 145 MB for
-/// 8 × 40 001 samples (≈ 453 B per sample); rounded up.
-pub const MEMORY_BYTES_PER_SAMPLE: u64 = 480;
+/// Memory one run holds until its outputs are written, bytes, whatever its duration: the logs
+/// stream to disk while it runs (`gantry_sim::Sink`), the figures keep a min/max pair per bucket
+/// (2 × 2000 rows of 304 B, and their columns), the metrics a few sums and at most
+/// `7 × 2 × 4096` settling candidates of 24 B. Rounded up (docs/PERFORMANCE.md has the
+/// measured peaks).
+pub const MEMORY_BYTES_PER_RUN: u64 = 8_000_000;
 /// Disk a CSV log row takes at most in practice, bytes (the paper's logs average 503 B).
 pub const CSV_BYTES_PER_ROW: u64 = 560;
 /// Disk the figures, tables and report of one run take at most in practice, bytes.
@@ -177,15 +200,15 @@ fn kernel_available_memory() -> Option<u64> {
 pub fn check_resources(scenarios: &[&Scenario], out: &Path) -> Result<(), CliError> {
     let samples: Vec<u64> = scenarios.iter().map(|s| s.sim.n_intervals() + 1).collect();
     let total: u64 = samples.iter().sum();
-    let mem = total.saturating_mul(MEMORY_BYTES_PER_SAMPLE);
+    let mem = (scenarios.len() as u64).saturating_mul(MEMORY_BYTES_PER_RUN);
     if let Some(avail) = available_memory() {
         if mem > avail / 10 * 9 {
             return Err(CliError::BadOption(format!(
-                "the run(s) would need about {} of memory ({} run(s), {} samples in all, \
-                 ~{MEMORY_BYTES_PER_SAMPLE} B per sample), and this machine has {} available. \
-                 Shorten the runs (--duration, duration_s) or run fewer at once",
+                "the run(s) would need about {} of memory ({} run(s), ~{} per run, {} samples \
+                 in all), and this machine has {} available. Run fewer at once",
                 human_bytes(mem),
                 scenarios.len(),
+                human_bytes(MEMORY_BYTES_PER_RUN),
                 total,
                 human_bytes(avail)
             )));
@@ -289,18 +312,33 @@ fn render_all(
         .collect()
 }
 
-fn write_log(dir: &StagedDir, rel: &str, r: &RunResult) -> anyhow::Result<()> {
-    dir.with_file(rel, |p| {
-        let every = r.scenario.output.csv_every.max(1) as usize;
-        let result = if every == 1 {
-            r.log.write_csv_path(p)
-        } else {
-            let mut log = r.log.clone();
-            log.samples = r.log.samples.iter().step_by(every).copied().collect();
-            log.write_csv_path(p)
-        };
-        result.with_context(|| format!("cannot write {}", p.display()))
-    })
+/// Runs `sc`, streaming its full-rate log to `rel` (every `csv_every`-th sample) in the staging
+/// folder as it runs; `rel` without extension, the format's is added. `None`: no log file.
+fn run_logged(
+    dir: &StagedDir,
+    rel: Option<&str>,
+    sc: &Scenario,
+    format: LogFormat,
+) -> anyhow::Result<Result<RunResult, String>> {
+    let every = u64::from(sc.output.csv_every.max(1));
+    let Some(rel) = rel.filter(|_| format != LogFormat::None) else {
+        return Ok(run::run(sc));
+    };
+    let rel = format!("{rel}.{}", format.extension());
+    let (file, path) = dir.with_file(&rel, |p| {
+        let f =
+            std::fs::File::create(p).with_context(|| format!("cannot write {}", p.display()))?;
+        Ok((f, p.to_path_buf()))
+    })?;
+    let cannot = || format!("cannot write {}", path.display());
+    match format {
+        LogFormat::Csv | LogFormat::None => {
+            let mut sink = gantry_sim::Every::new(gantry_sim::CsvSink::new(file), every);
+            let r = run::run_into(sc, &mut sink);
+            sink.inner.finish().with_context(cannot)?;
+            Ok(r)
+        }
+    }
 }
 
 fn run_failed(results: &[&RunResult]) -> Option<CliError> {
@@ -353,12 +391,15 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
             scenarios
                 .par_iter()
                 .map(|sc| {
-                    let r = run(sc);
+                    let rel = format!("logs/{}", sc.name);
+                    let r = run_logged(&dir, Some(&rel), sc, opt.log_format);
                     pb.inc(1);
                     r
                 })
-                .collect::<Result<Vec<_>, String>>()
-        })
+                .collect::<anyhow::Result<Vec<_>>>()
+        })?
+        .into_iter()
+        .collect::<Result<Vec<_>, String>>()
         .map_err(|e| CliError::RunFailed(format!("a paper run was rejected: {e}")))?;
     let refs: Vec<&RunResult> = results.iter().collect();
     let by_ref = |label: &str| -> Vec<&RunResult> {
@@ -429,17 +470,7 @@ pub fn paper(opt: &RunOptions) -> Result<(), CliError> {
     }
     pb.set_length(scenarios.len() as u64 + figs.len() as u64);
 
-    let rendered = pool.install(|| -> anyhow::Result<Vec<RenderedFigure>> {
-        let logs = || -> anyhow::Result<()> {
-            results
-                .par_iter()
-                .map(|r| write_log(&dir, &format!("logs/{}.csv", r.scenario.name), r))
-                .collect::<anyhow::Result<()>>()
-        };
-        let (figs_r, logs_r) = rayon::join(|| render_all(&figs, &dir, &pb), logs);
-        logs_r?;
-        figs_r
-    })?;
+    let rendered = pool.install(|| render_all(&figs, &dir, &pb))?;
     for (file, src) in PAPER_SCENARIOS {
         dir.write(format!("scenarios/{file}"), src)?;
     }
@@ -527,7 +558,8 @@ pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
     let figs_n = 4u64;
     let pb = progress(opt.quiet, 1 + figs_n);
     pb.set_message(format!("simulating {}", sc.name));
-    let r = run(&sc).map_err(|e| {
+    let log_rel = sc.output.csv.then_some("log");
+    let r = run_logged(&dir, log_rel, &sc, opt.log_format)?.map_err(|e| {
         CliError::from(Diagnostic::file_level(
             &sc.file,
             format!("rejected by the simulator: {e}"),
@@ -542,9 +574,6 @@ pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
     pb.set_length(1 + figs.len() as u64);
     let refs = [&r];
     let rendered = pool.install(|| render_all(&figs, &dir, &pb))?;
-    if sc.output.csv {
-        write_log(&dir, "log.csv", &r)?;
-    }
     dir.write("scenario.toml", &sc.source)?;
     let table = report::text_table(&refs);
     dir.write("table.md", report::markdown_table(&refs))?;

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use gantry_cli::app::{self, RunOptions};
+use gantry_cli::app::{self, LogFormat, RunOptions};
 use gantry_cli::bench::Bench;
 use gantry_cli::diag::{CliError, EXIT_OK};
 use gantry_cli::say::complain;
@@ -65,6 +65,9 @@ enum Command {
         /// and encoder noise on) or `ideal` (the controllers' own model structure).
         #[arg(long, value_enum, default_value_t = Bench::Realistic)]
         bench: Bench,
+        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
+        log_format: LogFormat,
     },
     /// Run one scenario file and write its log, table, figures and report.
     ///
@@ -91,6 +94,9 @@ enum Command {
         /// Worker threads for the figures [default: all cores].
         #[arg(long, short = 'j', value_name = "N")]
         jobs: Option<usize>,
+        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
+        log_format: LogFormat,
     },
     /// Validate scenario files without running them.
     ///
@@ -194,6 +200,7 @@ fn main() -> ExitCode {
             quiet,
             duration,
             bench,
+            log_format,
         } => app::paper(&RunOptions {
             out,
             force,
@@ -203,6 +210,7 @@ fn main() -> ExitCode {
                 duration_s: duration,
             },
             bench,
+            log_format,
         }),
         Command::Run {
             scenario,
@@ -211,6 +219,7 @@ fn main() -> ExitCode {
             quiet,
             duration,
             jobs,
+            log_format,
         } => app::run_file(
             &scenario,
             &RunOptions {
@@ -222,6 +231,7 @@ fn main() -> ExitCode {
                     duration_s: duration,
                 },
                 bench: Bench::Ideal,
+                log_format,
             },
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),

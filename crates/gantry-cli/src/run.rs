@@ -3,7 +3,10 @@
 use std::time::Instant;
 
 use gantry_core::control::{Arscr, Ccc, Controller, Lqg, MasterSlave, Pd};
-use gantry_sim::{run_closed_loop, run_open_loop, SimError, SimLog};
+use gantry_sim::{
+    simulate_into, Decimator, Drive, MetricsAccumulator, MetricsOptions, SimError, SimLog, Sink,
+    Window,
+};
 
 use crate::metrics::RunMetrics;
 use crate::scenario::{ControllerSpec, Scenario};
@@ -14,11 +17,15 @@ use crate::trace::Trace;
 pub struct RunResult {
     /// The scenario that was run.
     pub scenario: Scenario,
-    /// The simulator's log (up to the divergence, if any).
+    /// The run thinned for the figures (up to the divergence, if any): every signal's minimum
+    /// and maximum per bucket ([`gantry_sim::Decimator`], [`FIGURE_BUCKETS`] buckets). The
+    /// full-rate log went to the log sink while the run ran; nothing here grows with the
+    /// duration.
     pub log: SimLog,
     /// The same signals as column vectors, for figures.
     pub trace: Trace,
-    /// ARSCR/RSCR effective `ε` of inequality (27) per sample, W (empty for other controllers).
+    /// ARSCR/RSCR effective `ε` of inequality (27) per row of [`RunResult::log`], W (empty for
+    /// other controllers).
     pub epsilon_eff_w: Vec<f64>,
     /// Table metrics.
     pub metrics: RunMetrics,
@@ -193,36 +200,60 @@ pub fn divergence_message(sc: &Scenario, signal: &str, value: f64, t_s: f64) -> 
     )
 }
 
-/// Runs a scenario. A divergence is not an error here: the result carries the partial log and
-/// [`RunResult::divergence`]. An `Err` means the configuration was rejected by the simulator
-/// or a controller (a message naming the field).
+/// Buckets of the figure decimator: about two per pixel of the widest figure.
+pub const FIGURE_BUCKETS: usize = gantry_sim::decimate::DEFAULT_BUCKETS;
+
+/// Runs a scenario, keeping no full-rate log (see [`run_into`]).
 pub fn run(sc: &Scenario) -> Result<RunResult, String> {
+    run_into(sc, &mut ())
+}
+
+/// Runs a scenario, handing every sample to `log` (a CSV or Parquet sink, or `()`) while the
+/// metrics accumulators and the figure decimator take what the tables and figures need: memory
+/// does not grow with the duration. A divergence is not an error here: the result carries it
+/// in [`RunResult::divergence`] and the sinks have every sample up to it. An `Err` means the
+/// configuration was rejected by the simulator or a controller (a message naming the field).
+pub fn run_into(sc: &Scenario, log: &mut dyn Sink) -> Result<RunResult, String> {
     let start = Instant::now();
     if let Some(g) = &sc.guard {
         g.validate().map_err(|e| format!("controller.guard.{e}"))?;
     }
     let ctrl = build_controller(&sc.controller, sc)
         .map_err(|e| format!("controller.{}.{e}", sc.controller.kind().key()))?;
+    let opt = MetricsOptions {
+        limits: sc.sim.limits,
+        ..MetricsOptions::default()
+    };
+    let (t0, t1) = sc.steady_window_s;
+    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
+    let mut steady = MetricsAccumulator::new(Window::Span { t0_s: t0, t1_s: t1 }, &opt);
+    let mut thin = Decimator::new(FIGURE_BUCKETS);
+    let mut sinks = (log, (&mut whole, &mut steady), &mut thin);
     let outcome = match (ctrl, &sc.controller) {
-        (Some(mut c), _) => run_closed_loop(&sc.sim, c.as_mut()),
-        (None, ControllerSpec::OpenLoop(o)) => run_open_loop(&sc.sim, o),
+        (Some(mut c), _) => simulate_into(&sc.sim, Drive::Closed(c.as_mut()), &mut sinks),
+        (None, ControllerSpec::OpenLoop(o)) => simulate_into(&sc.sim, Drive::Open(o), &mut sinks),
         (None, _) => return Err("no controller".into()),
     };
-    let (log, divergence, diverged_at_s) = match outcome {
-        Ok(log) => (log, None, None),
+    let (divergence, diverged_at_s) = match outcome {
+        Ok(()) => (None, None),
         Err(SimError::Diverged(d)) => {
             let msg = divergence_message(sc, d.signal, d.value, d.t_s);
-            (d.log, Some(msg), Some(d.t_s))
+            (Some(msg), Some(d.t_s))
         }
         Err(SimError::Config(e)) => return Err(e.to_string()),
     };
+    let log = thin.finish();
     let eps = if log.samples.iter().any(|r| r.epsilon_eff.is_finite()) {
         log.samples.iter().map(|r| r.epsilon_eff).collect()
     } else {
         Vec::new()
     };
     let trace = trace_of(&log);
-    let metrics = RunMetrics::compute_with_limits(&log, sc.steady_window_s, &sc.sim.limits);
+    let metrics = RunMetrics {
+        whole: whole.finish().ok(),
+        steady: steady.finish().ok(),
+        steady_window_s: sc.steady_window_s,
+    };
     Ok(RunResult {
         scenario: sc.clone(),
         log,
@@ -270,6 +301,32 @@ mod tests {
             assert!(!rejects_skewed_sample(&plain), "{kind}: default guard");
             let tight = format!("{plain}[controller.guard]\nmax_skew_m = 1e-5\n");
             assert!(rejects_skewed_sample(&tight), "{kind}: max_skew_m = 1e-5");
+        }
+    }
+
+    /// The streamed table metrics are those of the full log, to the bit, on the paper's eight
+    /// runs on both benches (issue 10: the metrics accumulator replaces the kept log).
+    #[test]
+    fn streamed_metrics_equal_the_full_log_metrics_on_the_papers_runs() {
+        for bench in [crate::bench::Bench::Ideal, crate::bench::Bench::Realistic] {
+            for (file, src) in crate::app::PAPER_SCENARIOS {
+                let mut sc =
+                    load_str(file, file, src, Path::new("."), Overrides::default()).unwrap();
+                bench.apply(&mut sc);
+                let r = run(&sc).unwrap();
+                let mut c = build_controller(&sc.controller, &sc).unwrap().unwrap();
+                let full = gantry_sim::run_closed_loop(&sc.sim, c.as_mut()).unwrap();
+                let batch =
+                    RunMetrics::compute_with_limits(&full, sc.steady_window_s, &sc.sim.limits);
+                assert_eq!(
+                    format!("{:?}", r.metrics),
+                    format!("{batch:?}"),
+                    "{file} on {}",
+                    bench.label()
+                );
+                assert!(r.metrics.whole.is_some() && r.metrics.steady.is_some());
+                assert!(r.log.len() <= 2 * FIGURE_BUCKETS + 1, "{}", r.log.len());
+            }
         }
     }
 

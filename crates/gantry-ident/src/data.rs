@@ -2,8 +2,9 @@
 //!
 //! A log needs five signals — time, the two encoder positions, the two motor forces — and may
 //! give the end-effector offset. Which column holds which is a [`ColumnMap`]: by default the
-//! names of gantry's own log (`gantry_sim::log::CSV_HEADER`: the *measured* positions
-//! `x1_meas`, `x2_meas`, the *applied* forces `u1`, `u2`), overridable for any other log with
+//! names of gantry's own log (`gantry_sim::log::CSV_HEADER`, `docs/LOGS.md`: the *measured*
+//! positions `x1_meas_m`, `x2_meas_m`, the *applied* forces `u1_n`, `u2_n`; logs of earlier
+//! versions, without the unit suffixes, are read too), overridable for any other log with
 //! `time=t,x1=pos1,...` (see [`ColumnMap::parse`]).
 
 use std::path::Path;
@@ -13,17 +14,17 @@ use crate::error::IdentError;
 /// The signals the identification reads, in the order of [`ColumnMap::SIGNALS`].
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ColumnMap {
-    /// Time, s. Default `t`.
+    /// Time, s. Default `t_s`.
     pub time: String,
-    /// Encoder position of motor 1, m. Default `x1_meas`.
+    /// Encoder position of motor 1, m. Default `x1_meas_m`.
     pub x1: String,
-    /// Encoder position of motor 2, m. Default `x2_meas`.
+    /// Encoder position of motor 2, m. Default `x2_meas_m`.
     pub x2: String,
-    /// Force applied by motor 1, N. Default `u1`.
+    /// Force applied by motor 1, N. Default `u1_n`.
     pub u1: String,
-    /// Force applied by motor 2, N. Default `u2`.
+    /// Force applied by motor 2, N. Default `u2_n`.
     pub u2: String,
-    /// End-effector offset along the beam, m (positive toward motor 2). Default `h`; `None`
+    /// End-effector offset along the beam, m (positive toward motor 2). Default `h_m`; `None`
     /// (`h=none` in the mapping): the offset is the constant of the options.
     pub h: Option<String>,
 }
@@ -31,12 +32,12 @@ pub struct ColumnMap {
 impl Default for ColumnMap {
     fn default() -> Self {
         Self {
-            time: "t".into(),
-            x1: "x1_meas".into(),
-            x2: "x2_meas".into(),
-            u1: "u1".into(),
-            u2: "u2".into(),
-            h: Some("h".into()),
+            time: "t_s".into(),
+            x1: "x1_meas_m".into(),
+            x2: "x2_meas_m".into(),
+            u1: "u1_n".into(),
+            u2: "u2_n".into(),
+            h: Some("h_m".into()),
         }
     }
 }
@@ -101,6 +102,30 @@ impl ColumnMap {
             ("u2", &self.u2),
         ]
     }
+}
+
+/// gantry's log columns the identification reads by default, with the unit-less names of
+/// logs written by earlier versions (`docs/LOGS.md`): either name finds the column.
+pub const LEGACY_NAMES: [(&str, &str); 6] = [
+    ("t_s", "t"),
+    ("x1_meas_m", "x1_meas"),
+    ("x2_meas_m", "x2_meas"),
+    ("u1_n", "u1"),
+    ("u2_n", "u2"),
+    ("h_m", "h"),
+];
+
+/// The other name of one of gantry's own columns (new ↔ legacy), if it is one.
+fn alias(col: &str) -> Option<&'static str> {
+    LEGACY_NAMES.iter().find_map(|&(new, old)| {
+        if col == new {
+            Some(old)
+        } else if col == old {
+            Some(new)
+        } else {
+            None
+        }
+    })
 }
 
 /// Smallest number of samples a log must have.
@@ -320,7 +345,9 @@ pub fn read_csv(
         .map_err(|e| IdentError::log(source, 1, "", "", format!("cannot read the header: {e}")))?
         .clone();
     let find = |key: &str, col: &str| -> Result<usize, IdentError> {
-        headers.iter().position(|h| h == col).ok_or_else(|| {
+        let exact = headers.iter().position(|h| h == col);
+        let other = || alias(col).and_then(|a| headers.iter().position(|h| h == a));
+        exact.or_else(other).ok_or_else(|| {
             let have: Vec<&str> = headers.iter().take(12).collect();
             IdentError::log(
                 source,
@@ -338,11 +365,24 @@ pub fn read_csv(
     };
     let mut idx = Vec::with_capacity(6);
     for (key, col) in map.required() {
-        idx.push((find(key, col)?, col.to_string()));
+        let j = find(key, col)?;
+        idx.push((j, headers[j].to_string()));
     }
     if let Some(h) = &map.h {
-        idx.push((find("h", h)?, h.clone()));
+        let j = find("h", h)?;
+        idx.push((j, headers[j].to_string()));
     }
+    // The names as the file has them (a legacy log's `x1_meas` rather than `x1_meas_m`), so
+    // that messages name the column the user sees.
+    let found = |i: usize| idx[i].1.clone();
+    let map = ColumnMap {
+        time: found(0),
+        x1: found(1),
+        x2: found(2),
+        u1: found(3),
+        u2: found(4),
+        h: map.h.as_ref().map(|_| found(5)),
+    };
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); idx.len()];
     let mut lines = Vec::new();
     let mut rec = csv::StringRecord::new();

@@ -1,6 +1,9 @@
 //! Wall time of a whole closed-loop run for each case of `benches/common/mod.rs` (criterion),
 //! then, from the best of a few timed runs, the cost per simulated sample, the real-time factor
-//! and the ratio of a 200 s run to a 20 s one (linear cost gives 10).
+//! and the ratio of a 200 s run to a 20 s one (linear cost gives 10). "Simulation only" streams
+//! the samples to a counter (no log kept, as `gantry paper` runs now); the line after it adds
+//! the sinks `gantry paper` uses: two metrics accumulators, the figure decimator and the CSV
+//! writer (into `io::sink()`, so the disk is not timed).
 //!
 //! `cargo bench -p gantry-sim --bench runs`
 
@@ -9,24 +12,73 @@ use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gantry_core::control::AnyController;
-use gantry_sim::{run_closed_loop, SimConfig};
+use gantry_sim::{
+    simulate_into, CsvSink, Decimator, Drive, MetricsAccumulator, MetricsOptions, Sample,
+    SimConfig, Sink, Window,
+};
 
 mod common;
 
+/// Counts the samples (keeps nothing).
+struct Count(usize);
+
+impl Sink for Count {
+    fn push(&mut self, s: &Sample) {
+        black_box(s);
+        self.0 += 1;
+    }
+}
+
+/// Simulation only: the samples are counted, nothing is kept.
 fn run(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
-    match run_closed_loop(black_box(cfg), ctrl) {
-        Ok(log) => log.len(),
+    let mut n = Count(0);
+    match simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut n) {
+        Ok(()) => n.0,
         Err(e) => panic!("the bench run failed: {e}"),
     }
 }
 
+/// The run with what `gantry paper` attaches: metrics (whole run and steady window), the figure
+/// decimator and the full-rate CSV log (written to `io::sink()`).
+fn run_with_outputs(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
+    let opt = MetricsOptions::default();
+    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
+    let mut steady = MetricsAccumulator::new(
+        Window::Span {
+            t0_s: cfg.duration_s / 2.0,
+            t1_s: cfg.duration_s,
+        },
+        &opt,
+    );
+    let mut thin = Decimator::new(2000);
+    let mut csv = CsvSink::new(std::io::sink());
+    let mut sinks = ((&mut whole, &mut steady), &mut thin, &mut csv);
+    if let Err(e) = simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut sinks) {
+        panic!("the bench run failed: {e}");
+    }
+    black_box((
+        whole.finish().ok(),
+        steady.finish().ok(),
+        thin.finish().len(),
+    ));
+    match csv.finish() {
+        Ok((_, rows)) => rows as usize,
+        Err(e) => panic!("io::sink failed: {e}"),
+    }
+}
+
 /// Best wall time of `n` runs, s, and the number of samples of a run.
-fn best_of(n: usize, cfg: &SimConfig, ctrl: &mut AnyController) -> (f64, usize) {
+fn best_of(
+    n: usize,
+    cfg: &SimConfig,
+    ctrl: &mut AnyController,
+    f: fn(&SimConfig, &mut AnyController) -> usize,
+) -> (f64, usize) {
     let mut best = f64::INFINITY;
     let mut samples = 0;
     for _ in 0..n {
         let t0 = Instant::now();
-        samples = run(cfg, ctrl);
+        samples = f(cfg, ctrl);
         best = best.min(t0.elapsed().as_secs_f64());
     }
     (best, samples)
@@ -44,12 +96,13 @@ fn bench(c: &mut Criterion) {
     g.finish();
     for case in common::CASES {
         let (cfg, mut ctrl) = (case.build)();
-        let (t20, n20) = best_of(10, &cfg, &mut ctrl);
+        let (t20, n20) = best_of(10, &cfg, &mut ctrl, run);
         let long = SimConfig {
             duration_s: 10.0 * cfg.duration_s,
             ..cfg
         };
-        let (t200, _) = best_of(3, &long, &mut ctrl);
+        let (t200, _) = best_of(3, &long, &mut ctrl, run);
+        let (t_out, _) = best_of(10, &cfg, &mut ctrl, run_with_outputs);
         println!(
             "{}: {:.0} s, {n20} samples: {:.2} ms per run (best of 10), {:.0} ns per sample, \
              real-time factor {:.0}; {:.0} s run / {:.0} s run = {:.2}",
@@ -61,6 +114,14 @@ fn bench(c: &mut Criterion) {
             long.duration_s,
             cfg.duration_s,
             t200 / t20
+        );
+        println!(
+            "{}: with metrics, decimator and CSV (to io::sink): {:.2} ms per run (best of 10), \
+             {:.0} ns per sample; the outputs add {:.0} ns per sample",
+            case.name,
+            t_out * 1e3,
+            t_out * 1e9 / n20 as f64,
+            (t_out - t20) * 1e9 / n20 as f64
         );
     }
 }

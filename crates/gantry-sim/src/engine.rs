@@ -20,6 +20,7 @@ use crate::integrator::{rk4_step_with_k1, N_STATE};
 use crate::log::{Sample, SimLog};
 use crate::profile::{Disturbance, OpenLoop};
 use crate::sensors::Sensors;
+use crate::sink::{RunInfo, Sink};
 
 /// What drives the motors.
 pub enum Drive<'a> {
@@ -121,19 +122,15 @@ fn derivative(p: &PlantParams, s: &[f64; N_STATE], inp: &PlantInputs) -> ([f64; 
 
 pub(crate) const STATE_NAMES: [&str; N_STATE] = ["x", "theta", "h", "xd", "thetad", "hd"];
 
-pub(crate) fn diverged(
-    signal: &'static str,
-    t_s: f64,
-    value: f64,
-    limit: f64,
-    log: SimLog,
-) -> SimError {
+/// A divergence with an empty log: the samples went to the sink ([`simulate`] puts its
+/// in-memory log back into the error).
+pub(crate) fn diverged(signal: &'static str, t_s: f64, value: f64, limit: f64) -> SimError {
     SimError::Diverged(Box::new(Divergence {
         signal,
         t_s,
         value,
         limit,
-        log,
+        log: SimLog::default(),
     }))
 }
 
@@ -159,20 +156,40 @@ pub(crate) fn check_state(cfg: &SimConfig, s: &[f64; N_STATE]) -> Option<(&'stat
     checks.into_iter().find(|&(_, val, lim)| val.abs() > lim)
 }
 
-/// Runs one simulation. See [`run_closed_loop`] and [`run_open_loop`].
+/// Runs one simulation into the in-memory log. See [`run_closed_loop`] and [`run_open_loop`],
+/// and [`simulate_into`] for the order of operations. A divergence carries the log up to it.
+pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
+    let mut log = SimLog::default();
+    match simulate_into(cfg, drive, &mut log) {
+        Ok(()) => Ok(log),
+        Err(SimError::Diverged(mut d)) => {
+            d.log = log;
+            Err(SimError::Diverged(d))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Runs one simulation, handing each sample to `sink` as soon as it is computed (nothing is
+/// kept here, so memory does not grow with the duration). On a divergence the sink has every
+/// sample up to it, and the error's [`Divergence::log`] is empty.
 ///
 /// Per sample `k` (at `t_k = k·Ts`, computed from the integer `k`): impose `h(t_k)` if
 /// prescribed; check the state; measure; compute the command (controller or open-loop
 /// table); saturate; delay by one sample if configured; log; then integrate `substeps` RK4
 /// steps over `[t_k, t_{k+1})` with the command held. Disturbance profiles and `h(t)` are
 /// evaluated at every RK4 stage; random disturbances are held per sample.
-pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
+pub fn simulate_into(
+    cfg: &SimConfig,
+    drive: Drive<'_>,
+    sink: &mut dyn Sink,
+) -> Result<(), SimError> {
     cfg.validate()?;
     if let Drive::Open(o) = &drive {
         o.validate()?;
     }
     if !cfg.truth.is_off() {
-        return crate::truth::plant::simulate_truth(cfg, drive);
+        return crate::truth::plant::simulate_truth(cfg, drive, sink);
     }
     let p = cfg.plant;
     let lb = p.lb_m;
@@ -188,7 +205,11 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
         }
         Drive::Open(_) => "open-loop",
     };
-    let mut log = SimLog::with_capacity(ts, name, (n + 1) as usize);
+    sink.start(&RunInfo {
+        ts_s: ts,
+        controller: name,
+        planned_samples: n + 1,
+    });
     let ic = &cfg.initial;
     let mut s: [f64; N_STATE] = [
         ic.x_m,
@@ -214,7 +235,7 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
             s[5] = hd_mps;
         }
         if let Some((sig, v, lim)) = check_state(cfg, &s) {
-            return Err(diverged(sig, t, v, lim, log));
+            return Err(diverged(sig, t, v, lim));
         }
         let r = cfg.reference.eval(t);
         let meas = sensors.measure(&s, lb);
@@ -234,7 +255,7 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
         };
         for (i, name) in ["u1", "u2"].into_iter().enumerate() {
             if !cmd[i].is_finite() {
-                return Err(diverged(name, t, cmd[i], f64::INFINITY, log));
+                return Err(diverged(name, t, cmd[i], f64::INFINITY));
             }
         }
         let sat = cfg.limits.clamp(cmd);
@@ -252,12 +273,12 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
         let (k1, f_h) = derivative(&p, &s, &inp0);
         for (v, name) in k1[3..].iter().zip(["xdd", "thetadd", "hdd"]) {
             if !v.is_finite() {
-                return Err(diverged(name, t, *v, f64::INFINITY, log));
+                return Err(diverged(name, t, *v, f64::INFINITY));
             }
         }
         let x = motor_from_beam(lb, s[0], s[1]);
         let v = motor_from_beam(lb, s[3], s[4]);
-        log.samples.push(Sample {
+        sink.push(&Sample {
             t,
             x1: x[0],
             x2: x[1],
@@ -309,11 +330,11 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
             s = rk4_step_with_k1(&mut f, tj, h_sub, &s, &k1_j);
             if let Some(bad) = s.iter().position(|v| !v.is_finite()) {
                 let te = tj + h_sub;
-                return Err(diverged(STATE_NAMES[bad], te, s[bad], f64::INFINITY, log));
+                return Err(diverged(STATE_NAMES[bad], te, s[bad], f64::INFINITY));
             }
         }
         dist[0].advance();
         dist[1].advance();
     }
-    Ok(log)
+    Ok(())
 }

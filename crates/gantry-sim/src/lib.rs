@@ -24,6 +24,8 @@
 #![deny(missing_docs)]
 
 pub mod config;
+pub mod csv_sink;
+pub mod decimate;
 pub mod engine;
 pub mod error;
 pub mod integrator;
@@ -31,6 +33,7 @@ pub mod log;
 pub mod metrics;
 pub mod profile;
 pub mod sensors;
+pub mod sink;
 pub mod truth;
 
 pub use config::{
@@ -38,9 +41,16 @@ pub use config::{
     DEFAULT_H_M, DEFAULT_RESOLUTION_M, DEFAULT_SUBSTEPS, DEFAULT_TS_S, DEFAULT_VELOCITY_CUTOFF_HZ,
     REALISTIC_NOISE_STD_M,
 };
-pub use engine::{run_closed_loop, run_open_loop, simulate, Drive};
+pub use csv_sink::CsvSink;
+pub use decimate::Decimator;
+pub use engine::{run_closed_loop, run_open_loop, simulate, simulate_into, Drive};
 pub use error::{ConfigError, Divergence, MetricsError, SimError, TableError};
-pub use log::{Sample, SimLog, CSV_HEADER};
-pub use metrics::{ErrorStats, ForceStats, Metrics, MetricsOptions, RunStatus};
+pub use log::{
+    column_index, Column, ColumnSet, Sample, SimLog, COLUMNS, CSV_HEADER, LEGACY_HEADER,
+};
+pub use metrics::{
+    ErrorStats, ForceStats, Metrics, MetricsAccumulator, MetricsOptions, RunStatus, Window,
+};
 pub use profile::{Disturbance, ForceProfile, ForceTable, OpenLoop};
+pub use sink::{Every, RunInfo, Sink};
 pub use truth::TruthConfig;

@@ -1,9 +1,13 @@
-//! The per-sample log (one `Copy` row per sample, preallocated) and its CSV writer.
+//! The per-sample log (one `Copy` row per sample) and its columns: names with units, the
+//! legacy unit-less names, which a controller may not have (`docs/LOGS.md` lists them).
 
 use std::io::Write;
 use std::path::Path;
 
 use gantry_core::params::XI_NAMES;
+
+use crate::csv_sink::CsvSink;
+use crate::sink::{RunInfo, Sink};
 
 /// One logged sample at `t = k·Ts`: the true state at the sample, what the controller measured,
 /// and the command applied on `[t_k, t_{k+1})`. All SI.
@@ -74,51 +78,146 @@ pub struct Sample {
     pub eta_tors: f64,
 }
 
-/// Number of CSV columns.
+/// Number of log columns.
 pub const N_COLUMNS: usize = 39;
 
-/// CSV header names, in column order (`xi_hat_<name>` for the nine `ξ̂` entries).
-pub const CSV_HEADER: [&str; N_COLUMNS] = [
-    "t",
-    "x1",
-    "x2",
-    "x",
-    "theta",
-    "h",
-    "v1",
-    "v2",
-    "x_ref",
-    "v_ref",
-    "e_s",
-    "e_x",
-    "u1",
-    "u2",
-    "x1_meas",
-    "x2_meas",
-    "v1_est",
-    "v2_est",
-    "u1_unsat",
-    "u2_unsat",
-    "d1",
-    "d2",
-    "f_h",
-    "lyapunov",
-    "lambda",
-    "epsilon_eff",
-    "xi_hat_m1",
-    "xi_hat_m2",
-    "xi_hat_mb",
-    "xi_hat_mh",
-    "xi_hat_B1",
-    "xi_hat_B2",
-    "xi_hat_A1",
-    "xi_hat_A2",
-    "xi_hat_kr",
-    "e_tool",
-    "tool_defl",
-    "eta_bend",
-    "eta_tors",
+/// One log column: its name (with its unit), the unit-less name earlier versions wrote, its
+/// unit, whether a controller may not have it, and what it is. `docs/LOGS.md` lists the same.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Column {
+    /// Name in the header, ending in its unit (`x1_m`, `u1_n`).
+    pub name: &'static str,
+    /// Name in logs written before the units were added (`x1`, `u1`); still accepted on reading.
+    pub legacy: &'static str,
+    /// Unit, as written in the Parquet field metadata and in `docs/LOGS.md`.
+    pub unit: &'static str,
+    /// A controller signal that not every controller has: left out of a log whose first sample
+    /// has it NaN.
+    pub optional: bool,
+}
+
+const fn col(name: &'static str, legacy: &'static str, unit: &'static str) -> Column {
+    Column {
+        name,
+        legacy,
+        unit,
+        optional: false,
+    }
+}
+
+const fn opt(name: &'static str, legacy: &'static str, unit: &'static str) -> Column {
+    Column {
+        name,
+        legacy,
+        unit,
+        optional: true,
+    }
+}
+
+/// Every log column, in column order ([`Sample::values`]).
+pub const COLUMNS: [Column; N_COLUMNS] = [
+    col("t_s", "t", "s"),
+    col("x1_m", "x1", "m"),
+    col("x2_m", "x2", "m"),
+    col("x_m", "x", "m"),
+    col("theta_rad", "theta", "rad"),
+    col("h_m", "h", "m"),
+    col("v1_mps", "v1", "m/s"),
+    col("v2_mps", "v2", "m/s"),
+    col("x_ref_m", "x_ref", "m"),
+    col("v_ref_mps", "v_ref", "m/s"),
+    col("e_s_m", "e_s", "m"),
+    col("e_x_m", "e_x", "m"),
+    col("u1_n", "u1", "N"),
+    col("u2_n", "u2", "N"),
+    col("x1_meas_m", "x1_meas", "m"),
+    col("x2_meas_m", "x2_meas", "m"),
+    col("v1_est_mps", "v1_est", "m/s"),
+    col("v2_est_mps", "v2_est", "m/s"),
+    opt("u1_unsat_n", "u1_unsat", "N"),
+    opt("u2_unsat_n", "u2_unsat", "N"),
+    col("d1_n", "d1", "N"),
+    col("d2_n", "d2", "N"),
+    col("f_h_n", "f_h", "N"),
+    opt("lyapunov_j", "lyapunov", "J"),
+    opt("lambda_per_s", "lambda", "1/s"),
+    opt("epsilon_eff_w", "epsilon_eff", "W"),
+    opt("xi_hat_m1_kg", "xi_hat_m1", "kg"),
+    opt("xi_hat_m2_kg", "xi_hat_m2", "kg"),
+    opt("xi_hat_mb_kg", "xi_hat_mb", "kg"),
+    opt("xi_hat_mh_kg", "xi_hat_mh", "kg"),
+    opt("xi_hat_B1_nspm", "xi_hat_B1", "N·s/m"),
+    opt("xi_hat_B2_nspm", "xi_hat_B2", "N·s/m"),
+    opt("xi_hat_A1_n", "xi_hat_A1", "N"),
+    opt("xi_hat_A2_n", "xi_hat_A2", "N"),
+    opt("xi_hat_kr_nmprad", "xi_hat_kr", "N·m/rad"),
+    col("e_tool_m", "e_tool", "m"),
+    col("tool_defl_m", "tool_defl", "m"),
+    col("eta_bend_m", "eta_bend", "m"),
+    col("eta_tors_m", "eta_tors", "m"),
 ];
+
+/// Header names, in column order (every column; a log leaves out the optional ones its
+/// controller does not have).
+pub const CSV_HEADER: [&str; N_COLUMNS] = {
+    let mut h = [""; N_COLUMNS];
+    let mut i = 0;
+    while i < N_COLUMNS {
+        h[i] = COLUMNS[i].name;
+        i += 1;
+    }
+    h
+};
+
+/// The unit-less header of logs written by earlier versions, in the same order.
+pub const LEGACY_HEADER: [&str; N_COLUMNS] = {
+    let mut h = [""; N_COLUMNS];
+    let mut i = 0;
+    while i < N_COLUMNS {
+        h[i] = COLUMNS[i].legacy;
+        i += 1;
+    }
+    h
+};
+
+/// Index of a column by its name, new (`x1_m`) or legacy (`x1`).
+pub fn column_index(name: &str) -> Option<usize> {
+    COLUMNS
+        .iter()
+        .position(|c| c.name == name || c.legacy == name)
+}
+
+/// Which columns a log carries, as a bit set over [`COLUMNS`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ColumnSet(u64);
+
+impl ColumnSet {
+    /// Every column.
+    pub const ALL: Self = Self((1u64 << N_COLUMNS) - 1);
+
+    /// Every column, except the optional ones that are NaN in `first` (the controller does not
+    /// have them: PD, CCC and master-slave have no `V`, `λ`, `ε` or `ξ̂`).
+    pub fn for_first_sample(first: &Sample) -> Self {
+        let v = first.values();
+        let mut bits = Self::ALL.0;
+        for (i, c) in COLUMNS.iter().enumerate() {
+            if c.optional && v[i].is_nan() {
+                bits &= !(1u64 << i);
+            }
+        }
+        Self(bits)
+    }
+
+    /// Whether column `i` (index into [`COLUMNS`]) is in the set.
+    pub fn contains(self, i: usize) -> bool {
+        i < N_COLUMNS && self.0 & (1u64 << i) != 0
+    }
+
+    /// Indices of the columns in the set, in column order.
+    pub fn indices(self) -> impl Iterator<Item = usize> {
+        (0..N_COLUMNS).filter(move |&i| self.contains(i))
+    }
+}
 
 // The header's ξ̂ names follow the core's XI_NAMES.
 const _: () = assert!(XI_NAMES.len() == 9);
@@ -170,6 +269,44 @@ impl Sample {
         ]
     }
 
+    /// The sample whose [`Sample::values`] are `v` (`e_tool`, index 35, is derived and not read).
+    pub fn from_values(v: &[f64; N_COLUMNS]) -> Self {
+        let mut xi_hat = [0.0; 9];
+        xi_hat.copy_from_slice(&v[26..35]);
+        Self {
+            t: v[0],
+            x1: v[1],
+            x2: v[2],
+            x: v[3],
+            theta: v[4],
+            h: v[5],
+            v1: v[6],
+            v2: v[7],
+            x_ref: v[8],
+            v_ref: v[9],
+            e_s: v[10],
+            e_x: v[11],
+            u1: v[12],
+            u2: v[13],
+            x1_meas: v[14],
+            x2_meas: v[15],
+            v1_est: v[16],
+            v2_est: v[17],
+            u1_unsat: v[18],
+            u2_unsat: v[19],
+            d1: v[20],
+            d2: v[21],
+            f_h: v[22],
+            lyapunov: v[23],
+            lambda: v[24],
+            epsilon_eff: v[25],
+            xi_hat,
+            tool_defl: v[36],
+            eta_bend: v[37],
+            eta_tors: v[38],
+        }
+    }
+
     /// Tool-point error in x, `x + h·sinθ + tool_defl − x_d` (true), m: where the end-effector's
     /// tool is, against where the reference puts it (on the beam's midline at `x_d`).
     pub fn tool_error(&self) -> f64 {
@@ -218,35 +355,29 @@ impl SimLog {
         &self.samples
     }
 
-    /// One column by its [`CSV_HEADER`] name, or `None` for an unknown name.
+    /// One column by its name ([`CSV_HEADER`] or the legacy name), or `None` for an unknown name.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let j = CSV_HEADER.iter().position(|&c| c == name)?;
+        let j = column_index(name)?;
         Some(self.samples.iter().map(|s| s.values()[j]).collect())
     }
 
-    /// Writes the log as CSV (header [`CSV_HEADER`], one row per sample, shortest round-trip
-    /// decimal form of each `f64`).
-    pub fn write_csv<W: Write>(&self, w: W) -> Result<(), csv::Error> {
-        let mut wtr = csv::WriterBuilder::new().from_writer(w);
-        wtr.write_record(CSV_HEADER)?;
-        let mut buf = String::with_capacity(32);
+    /// Writes the log as CSV through [`crate::csv_sink::CsvSink`] (header of unit-named
+    /// columns, the controller's absent columns left out, shortest round-trip numbers).
+    pub fn write_csv<W: Write>(&self, w: W) -> std::io::Result<()> {
+        let mut sink = CsvSink::new(w);
+        sink.start(&RunInfo {
+            ts_s: self.ts_s,
+            controller: self.controller,
+            planned_samples: self.samples.len() as u64,
+        });
         for s in &self.samples {
-            for v in s.values() {
-                buf.clear();
-                use std::fmt::Write as _;
-                // Writing to a String cannot fail.
-                let _ = write!(buf, "{v}");
-                wtr.write_field(buf.as_bytes())?;
-            }
-            wtr.write_record(None::<&[u8]>)?;
+            sink.push(s);
         }
-        wtr.flush()?;
-        Ok(())
+        sink.finish().map(|_| ())
     }
 
     /// Writes the log as CSV to a file (created or truncated).
-    pub fn write_csv_path(&self, path: impl AsRef<Path>) -> Result<(), csv::Error> {
-        let f = std::fs::File::create(path)?;
-        self.write_csv(std::io::BufWriter::new(f))
+    pub fn write_csv_path(&self, path: impl AsRef<Path>) -> std::io::Result<()> {
+        self.write_csv(std::fs::File::create(path)?)
     }
 }

@@ -174,9 +174,27 @@ fn csv_has_header_and_one_row_per_sample() {
     log.write_csv(&mut buf).unwrap();
     let mut r = csv::Reader::from_reader(buf.as_slice());
     let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    assert_eq!(header, CSV_HEADER);
+    // PD has no V, λ, ε or ξ̂: those columns are left out, the rest keep their order.
+    let pd_columns: Vec<&str> = CSV_HEADER
+        .iter()
+        .copied()
+        .filter(|c| {
+            !c.starts_with("xi_hat") && !["lyapunov_j", "lambda_per_s", "epsilon_eff_w"].contains(c)
+        })
+        .collect();
+    assert_eq!(header, pd_columns);
     for name in [
-        "t", "x1", "x2", "x", "theta", "h", "x_ref", "e_s", "e_x", "u1", "u2",
+        "t_s",
+        "x1_m",
+        "x2_m",
+        "x_m",
+        "theta_rad",
+        "h_m",
+        "x_ref_m",
+        "e_s_m",
+        "e_x_m",
+        "u1_n",
+        "u2_n",
     ] {
         assert!(header.iter().any(|h| h == name), "missing {name}");
     }
@@ -187,6 +205,11 @@ fn csv_has_header_and_one_row_per_sample() {
     let e_s: f64 = rows[700][10].parse().unwrap();
     assert_eq!(e_s, log.samples[700].e_s, "values round-trip exactly");
     assert_eq!(log.column("h").unwrap()[3], 0.1);
+    assert_eq!(
+        log.column("h_m").unwrap()[3],
+        0.1,
+        "new and legacy names both work"
+    );
 }
 
 fn synthetic() -> SimLog {

@@ -14,10 +14,26 @@ pub struct Case {
 }
 
 /// Every measured bench.
-pub const CASES: &[Case] = &[Case {
-    name: "ideal_s1_arscr",
-    build: ideal_s1_arscr,
-}];
+pub const CASES: &[Case] = &[
+    Case {
+        name: "ideal_s1_arscr",
+        build: ideal_s1_arscr,
+    },
+    Case {
+        name: "realistic_s1_arscr",
+        build: realistic_s1_arscr,
+    },
+];
+
+/// The same run on the realistic bench of `gantry paper --bench realistic`: every truth-plant
+/// effect on (`TruthConfig::realistic`), the one-sample delay and 0.1 µm encoder noise.
+pub fn realistic_s1_arscr() -> (SimConfig, AnyController) {
+    let (mut cfg, c) = ideal_s1_arscr();
+    cfg.truth = gantry_sim::TruthConfig::realistic();
+    cfg.computation_delay = true;
+    cfg.sensors.noise_std_m = gantry_sim::REALISTIC_NOISE_STD_M;
+    (cfg, c)
+}
 
 /// The paper's `s1-arscr` scenario on the rigid-assumed ("ideal") plant: the true-bench
 /// parameters, S1, 20 s, Ts = 0.5 ms, two RK4 sub-steps, 1 µm encoders, filtered velocity.

@@ -21,9 +21,10 @@ use super::TruthConfig;
 use crate::config::{EndEffectorMotion, SimConfig};
 use crate::engine::{check_state, diverged, end_effector_at, DistGen, Drive, STATE_NAMES};
 use crate::error::SimError;
-use crate::log::{Sample, SimLog};
+use crate::log::Sample;
 use crate::profile::Disturbance;
 use crate::sensors::Sensors;
+use crate::sink::{RunInfo, Sink};
 use gantry_core::model::EndEffectorInput;
 
 /// Length of the truth state.
@@ -407,7 +408,11 @@ pub(crate) fn tool_deflection_m(truth: &TruthConfig, lb_m: f64, h_m: f64, y: &[f
 
 /// The sampled-data loop on the truth plant (see [`crate::engine::simulate`] for the order of
 /// operations per sample; the same order is kept here).
-pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
+pub(crate) fn simulate_truth(
+    cfg: &SimConfig,
+    drive: Drive<'_>,
+    sink: &mut dyn Sink,
+) -> Result<(), SimError> {
     let truth = &cfg.truth;
     let p0 = cfg.plant;
     let lb = p0.lb_m;
@@ -428,7 +433,11 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
         }
         Drive::Open(_) => "open-loop",
     };
-    let mut log = SimLog::with_capacity(ts, name, (n + 1) as usize);
+    sink.start(&RunInfo {
+        ts_s: ts,
+        controller: name,
+        planned_samples: n + 1,
+    });
     let mut y = [0.0; NT];
     y[..6].copy_from_slice(&[
         ic.x_m,
@@ -488,7 +497,7 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
         let mut s6 = [0.0; 6];
         s6.copy_from_slice(&y[..6]);
         if let Some((sig, v, lim)) = check_state(cfg, &s6) {
-            return Err(diverged(sig, t, v, lim, log));
+            return Err(diverged(sig, t, v, lim));
         }
         for (j, name) in ["eta_bend", "eta_tors", "eta_bend_rate", "eta_tors_rate"]
             .into_iter()
@@ -496,7 +505,7 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
         {
             let v = y[6 + j];
             if !v.is_finite() {
-                return Err(diverged(name, t, v, f64::INFINITY, log));
+                return Err(diverged(name, t, v, f64::INFINITY));
             }
         }
         let r = cfg.reference.eval(t);
@@ -517,7 +526,7 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
         };
         for (i, name) in ["u1", "u2"].into_iter().enumerate() {
             if !cmd[i].is_finite() {
-                return Err(diverged(name, t, cmd[i], f64::INFINITY, log));
+                return Err(diverged(name, t, cmd[i], f64::INFINITY));
             }
         }
         let sat = cfg.limits.clamp(cmd);
@@ -544,14 +553,14 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
         let e0 = ctx.eval(t, &y);
         for (v, name) in e0.d[3..6].iter().zip(["xdd", "thetadd", "hdd"]) {
             if !v.is_finite() {
-                return Err(diverged(name, t, *v, f64::INFINITY, log));
+                return Err(diverged(name, t, *v, f64::INFINITY));
             }
         }
         let x = motor_from_beam(lb, y[0], y[1]);
         let v = motor_from_beam(lb, y[3], y[4]);
         let d = [dist[0].at(t), dist[1].at(t)];
         let defl = tool_deflection_m(truth, lb, y[2], &y);
-        log.samples.push(Sample {
+        sink.push(&Sample {
             t,
             x1: x[0],
             x2: x[1],
@@ -596,7 +605,7 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
             ctx.substep(t0, t1, &mut y);
             if let Some(bad) = y.iter().position(|v| !v.is_finite()) {
                 let name = if bad < 6 { STATE_NAMES[bad] } else { "eta" };
-                return Err(diverged(name, t1, y[bad], f64::INFINITY, log));
+                return Err(diverged(name, t1, y[bad], f64::INFINITY));
             }
         }
         f_lag = ctx.f_lag((k + 1) as f64 * ts);
@@ -606,7 +615,7 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
         dist[1].advance();
         base.advance();
     }
-    Ok(log)
+    Ok(())
 }
 
 #[cfg(test)]
