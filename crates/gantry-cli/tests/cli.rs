@@ -273,7 +273,7 @@ fn every_scenario_file_checks_and_runs() {
         let log = fs::read_to_string(out.join("log.csv")).unwrap();
         // 1.5 s at 0.5 ms: 3001 samples plus the header.
         assert_eq!(log.lines().count(), 3002, "{stem}");
-        assert!(log.starts_with("t,x1,x2,x,theta,h"), "{stem}");
+        assert!(log.starts_with("t_s,x1_m,x2_m,x_m,theta_rad,h_m"), "{stem}");
         let pngs = fs::read_dir(out.join("figures"))
             .unwrap()
             .filter(|e| {
@@ -658,6 +658,37 @@ fn divergence_exits_1_and_keeps_the_log() {
     assert!(rows > 10 && rows < 10_001, "{rows} rows: stopped early");
     let table = fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("diverged at"), "{table}");
+}
+
+#[test]
+fn log_format_none_writes_no_log_and_keeps_the_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let p = scenario(
+        dir.path(),
+        "a.toml",
+        "duration_s = 0.2\ncontroller.kind = \"pd\"\n[output]\nfigures = false\n",
+    );
+    let o = run(&[
+        "run",
+        &p,
+        "--out",
+        &out.display().to_string(),
+        "--log-format",
+        "none",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("log.csv").exists());
+    assert!(out.join("table.md").is_file());
+    let o = run(&[
+        "run",
+        &p,
+        "--out",
+        &out.display().to_string(),
+        "--log-format",
+        "xml",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
 }
 
 #[test]

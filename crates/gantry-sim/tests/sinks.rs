@@ -4,10 +4,10 @@
 //! decimator keeps every column's extremes.
 
 use gantry_core::control::{AnyController, Arscr, ArscrParams, Pd, PdGains};
-use gantry_core::trajectory::Trajectory;
 use gantry_sim::{
-    simulate, simulate_into, ColumnSet, CsvSink, Decimator, Drive, Every, Metrics,
-    MetricsAccumulator, MetricsOptions, Sample, SimConfig, SimError, SimLog, Sink, Window, COLUMNS,
+    simulate, simulate_into, ColumnSet, CsvSink, Decimator, Drive, Every, ForceProfile, Metrics,
+    MetricsAccumulator, MetricsOptions, OpenLoop, Sample, SimConfig, SimError, SimLog, Sink,
+    Window, COLUMNS,
 };
 
 fn cfg(duration_s: f64) -> SimConfig {
@@ -72,24 +72,27 @@ fn streamed_metrics_equal_the_batch_metrics_to_the_bit() {
 
 #[test]
 fn streamed_metrics_of_a_diverged_run_equal_the_batch_ones_on_its_partial_log() {
+    // Open loop, the motors pushed apart: the 2 mm skew limit stops the run early.
     let mut cfg = cfg(1.0);
-    cfg.sanity.max_abs_skew_m = 1e-7;
-    cfg.initial.skew_m = 0.0;
-    cfg.reference = Trajectory::default();
-    let mut c = arscr(&cfg);
-    let Err(SimError::Diverged(d)) = simulate(&cfg, Drive::Closed(&mut c)) else {
-        panic!("the tight skew limit must stop the run");
+    cfg.sanity.max_abs_skew_m = 2e-3;
+    let push = OpenLoop::Profiles([
+        ForceProfile::Constant { force_n: 500.0 },
+        ForceProfile::Constant { force_n: -500.0 },
+    ]);
+    let Err(SimError::Diverged(d)) = simulate(&cfg, Drive::Open(&push)) else {
+        panic!("the skew limit must stop the run");
     };
-    assert!(d.log.len() > 1, "partial log kept");
+    assert!(d.log.len() > 10, "partial log kept: {}", d.log.len());
     let mut acc = MetricsAccumulator::new(Window::WholeRun, &MetricsOptions::default());
     let mut keep = SimLog::default();
-    let mut c = arscr(&cfg);
-    let r = simulate_into(&cfg, Drive::Closed(&mut c), &mut (&mut acc, &mut keep));
+    let r = simulate_into(&cfg, Drive::Open(&push), &mut (&mut acc, &mut keep));
     let Err(SimError::Diverged(d2)) = r else {
         panic!("streaming run must diverge the same way");
     };
     assert!(d2.log.is_empty(), "streaming keeps no log");
-    assert_eq!(keep.samples, d.log.samples);
+    assert_eq!((d2.signal, d2.t_s), (d.signal, d.t_s));
+    // Debug text compares NaN fields too (NaN != NaN).
+    assert!(format!("{:?}", keep.samples) == format!("{:?}", d.log.samples));
     assert_eq!(dbg(&acc.finish()), dbg(&Metrics::whole_run(&d.log)));
 }
 
