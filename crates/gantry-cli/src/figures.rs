@@ -376,7 +376,12 @@ pub fn comparison(runs: &[&RunResult], name: &str, title: &str) -> Figure {
         let tr = &r.trace;
         let c = controller_color(kind(r));
         let l = kind(r).label().to_string();
-        let w = (0.25 / r.scenario.sim.ts_s).round().max(1.0) as usize;
+        // 0.25 s windows, in rows of the thinned trace (about two rows per bucket).
+        let row_s = match (tr.t_s.first(), tr.t_s.last()) {
+            (Some(a), Some(b)) if tr.len() > 1 && b > a => (b - a) / (tr.len() - 1) as f64,
+            _ => r.scenario.sim.ts_s,
+        };
+        let w = (0.25 / row_s).round().max(1.0) as usize;
         env_s.push((l.clone(), c, envelope(&tr.t_s, &tr.e_s_m, w)));
         env_x.push((l.clone(), c, envelope(&tr.t_s, &tr.e_x_m, w)));
         let i0 = from(r, t1 - TAIL_S);
@@ -573,7 +578,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
             }
             let mut p = Panel::new(
                 format!(
-                    "{}: V(t) ≤ bound (λ = {:.2} 1/s, ε = {} W) at {:.1} % of samples",
+                    "{}: V(t) ≤ bound (λ = {:.2} 1/s, ε = {} W) at {:.1} % of plotted points",
                     kind(r).label(),
                     lam,
                     eps,

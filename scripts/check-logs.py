@@ -1,0 +1,54 @@
+#!/usr/bin/env python3
+"""Reads gantry's run logs with pandas and checks them against docs/LOGS.md: every column is
+documented, in the documented order, none is NaN throughout, time increases by Ts.
+
+Usage: scripts/check-logs.py LOG.csv [LOG.csv ...]   (exit code 1 on a failed check)
+"""
+import pathlib
+import re
+import sys
+
+import pandas as pd
+
+DOC = pathlib.Path(__file__).resolve().parent.parent / "docs" / "LOGS.md"
+
+
+def documented():
+    """(name, unit) of every column, in order, from the table of docs/LOGS.md."""
+    rows = re.findall(r"^\| \d+ \| `([^`]+)` \| ([^|]+) \|", DOC.read_text(), re.M)
+    return [(n, u.strip()) for n, u in rows]
+
+
+def check(path, cols):
+    order = [n for n, _ in cols]
+    log = pd.read_csv(path)
+    bad = [c for c in log.columns if c not in order]
+    if bad:
+        return f"{path}: columns not in docs/LOGS.md: {bad}"
+    idx = [order.index(c) for c in log.columns]
+    if idx != sorted(idx):
+        return f"{path}: columns out of the documented order"
+    empty = [c for c in log.columns if log[c].isna().all()]
+    if empty:
+        return f"{path}: columns NaN throughout: {empty}"
+    dt = log["t_s"].diff().dropna()
+    if len(dt) and not ((dt > 0).all() and (dt.max() - dt.min()) < 1e-9):
+        return f"{path}: t_s does not increase by a constant step"
+    units = dict(cols)
+    print(f"{path}: {len(log)} rows, {len(log.columns)} columns, "
+          f"t_s {units['t_s']}, u1_n {units['u1_n']}: ok")
+    return None
+
+
+def main():
+    cols = documented()
+    if len(cols) != 39:
+        sys.exit(f"docs/LOGS.md: expected 39 columns in the table, found {len(cols)}")
+    errors = [e for e in (check(p, cols) for p in sys.argv[1:]) if e]
+    for e in errors:
+        print(e, file=sys.stderr)
+    sys.exit(1 if errors or len(sys.argv) < 2 else 0)
+
+
+if __name__ == "__main__":
+    main()
