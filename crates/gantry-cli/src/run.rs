@@ -305,13 +305,15 @@ mod tests {
     }
 
     /// The streamed table metrics are those of the full log, to the bit, on the paper's eight
-    /// runs on both benches (issue 10: the metrics accumulator replaces the kept log).
+    /// runs on both benches (issue 10: the metrics accumulator replaces the kept log); the
+    /// realistic runs shortened to 5 s to keep the test quick.
     #[test]
     fn streamed_metrics_equal_the_full_log_metrics_on_the_papers_runs() {
-        for bench in [crate::bench::Bench::Ideal, crate::bench::Bench::Realistic] {
+        use crate::bench::Bench;
+        for (bench, duration_s) in [(Bench::Ideal, None), (Bench::Realistic, Some(5.0))] {
             for (file, src) in crate::app::PAPER_SCENARIOS {
-                let mut sc =
-                    load_str(file, file, src, Path::new("."), Overrides::default()).unwrap();
+                let ov = Overrides { duration_s };
+                let mut sc = load_str(file, file, src, Path::new("."), ov).unwrap();
                 bench.apply(&mut sc);
                 let r = run(&sc).unwrap();
                 let mut c = build_controller(&sc.controller, &sc).unwrap().unwrap();

@@ -122,8 +122,7 @@ impl Sink for Decimator {
                 let n = bk.n;
                 bk.n += 1;
                 bk.t_last = s.t;
-                for j in 0..N_COLUMNS {
-                    let x = v[j];
+                for (j, &x) in v.iter().enumerate() {
                     // A NaN extreme is replaced by the first number; NaN never replaces one.
                     if x < bk.min[j] || bk.min[j].is_nan() && !x.is_nan() {
                         bk.min[j] = x;
