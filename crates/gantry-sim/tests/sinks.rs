@@ -288,7 +288,7 @@ fn decimator_keeps_every_columns_extremes_in_few_rows() {
     assert_eq!(thin.samples[0], log.samples[0], "sample 0 kept unchanged");
     assert_eq!(thin.samples.last().unwrap().t, 2.0);
     assert!(thin.samples.windows(2).all(|w| w[0].t < w[1].t));
-    for j in 0..35 {
+    for (j, column) in COLUMNS.iter().enumerate().take(35) {
         let ext = |l: &SimLog, f: fn(f64, f64) -> f64| {
             l.samples.iter().map(|s| s.values()[j]).fold(f64::NAN, f)
         };
@@ -296,7 +296,7 @@ fn decimator_keeps_every_columns_extremes_in_few_rows() {
             ext(&thin, f64::max).to_bits(),
             ext(&log, f64::max).to_bits(),
             "{}",
-            COLUMNS[j].name
+            column.name
         );
         assert_eq!(
             ext(&thin, f64::min).to_bits(),
