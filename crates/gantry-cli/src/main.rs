@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use gantry_cli::app::{self, RunOptions};
+use gantry_cli::app::{self, LogFormat, RunOptions};
 use gantry_cli::bench::Bench;
 use gantry_cli::diag::{CliError, EXIT_OK};
 use gantry_cli::say::complain;
@@ -82,6 +82,9 @@ enum Command {
         /// Print every column of the tables (the default fits 100 columns).
         #[arg(long)]
         wide: bool,
+        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
+        log_format: LogFormat,
     },
     /// Run one scenario file and write its log, table, figures and report.
     ///
@@ -108,6 +111,9 @@ enum Command {
         /// Worker threads for the figures [default: all cores].
         #[arg(long, short = 'j', value_name = "N")]
         jobs: Option<usize>,
+        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
+        log_format: LogFormat,
     },
     /// Validate scenario files without running them.
     ///
@@ -220,6 +226,7 @@ fn main() -> ExitCode {
             monte_carlo,
             seed,
             wide,
+            log_format,
         } => app::paper(
             &RunOptions {
                 out,
@@ -230,6 +237,7 @@ fn main() -> ExitCode {
                     duration_s: duration,
                 },
                 bench,
+                log_format,
             },
             &gantry_cli::paper::PaperArgs {
                 tuned_dir: tuned,
@@ -245,6 +253,7 @@ fn main() -> ExitCode {
             quiet,
             duration,
             jobs,
+            log_format,
         } => app::run_file(
             &scenario,
             &RunOptions {
@@ -256,6 +265,7 @@ fn main() -> ExitCode {
                     duration_s: duration,
                 },
                 bench: Bench::Ideal,
+                log_format,
             },
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),

@@ -342,10 +342,17 @@ pub fn paper(opt: &RunOptions, args: &PaperArgs) -> Result<(), CliError> {
                     if same.is_some() {
                         return Ok(None);
                     }
-                    let mut r = run(&pr.scenario)?;
-                    if pr.tuned {
+                    // The printed runs stream their full-rate logs while they run; the tuned
+                    // table needs metrics only.
+                    let r = if pr.tuned {
+                        let mut r = run(&pr.scenario)?;
                         strip(&mut r);
-                    }
+                        r
+                    } else {
+                        let rel = format!("logs/{}", pr.scenario.name);
+                        app::run_logged(&dir, Some(&rel), &pr.scenario, opt.log_format)
+                            .map_err(|e| format!("{e:#}"))??
+                    };
                     pb.inc(1);
                     Ok(Some(r))
                 })
@@ -378,17 +385,7 @@ pub fn paper(opt: &RunOptions, args: &PaperArgs) -> Result<(), CliError> {
         .collect();
     let figs = figures_of(&printed);
     pb.set_length(runs.len() as u64 + figs.len() as u64);
-    let rendered = pool.install(|| -> anyhow::Result<_> {
-        let logs = || -> anyhow::Result<()> {
-            printed
-                .par_iter()
-                .map(|r| app::write_log(&dir, &format!("logs/{}.csv", r.scenario.name), r))
-                .collect::<anyhow::Result<()>>()
-        };
-        let (figs_r, logs_r) = rayon::join(|| app::render_all(&figs, &dir, &pb), logs);
-        logs_r?;
-        figs_r
-    })?;
+    let rendered = pool.install(|| app::render_all(&figs, &dir, &pb))?;
     for pr in &runs {
         dir.write(format!("scenarios/{}", pr.file), &pr.scenario.source)?;
     }
