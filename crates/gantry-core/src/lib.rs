@@ -20,6 +20,7 @@ pub mod estimator;
 pub mod linalg;
 pub mod model;
 pub mod params;
+pub mod safety;
 pub mod trajectory;
 
 pub use error::ParamError;

@@ -92,6 +92,8 @@ pub struct SimConfig {
     /// Truth-plant effects the design model lacks. Default all off ([`TruthConfig::default`]):
     /// the plant is then exactly [`gantry_core::model`].
     pub truth: TruthConfig,
+    /// Injected faults, each from its time on ([`crate::faults`]). Default none.
+    pub faults: crate::faults::FaultList,
 }
 
 impl Default for SimConfig {
@@ -110,6 +112,7 @@ impl Default for SimConfig {
             initial: InitialConditions::default(),
             sanity: SanityLimits::default(),
             truth: TruthConfig::default(),
+            faults: crate::faults::FaultList::none(),
         }
     }
 }
@@ -382,6 +385,7 @@ impl SimConfig {
             ));
         }
         self.truth.validate("truth", self.plant.mh_kg)?;
+        self.faults.validate(self.duration_s, self.plant.mh_kg)?;
         Ok(())
     }
 }

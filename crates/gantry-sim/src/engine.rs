@@ -174,8 +174,7 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
     if !cfg.truth.is_off() {
         return crate::truth::plant::simulate_truth(cfg, drive);
     }
-    let p = cfg.plant;
-    let lb = p.lb_m;
+    let lb = cfg.plant.lb_m;
     let ts = cfg.ts_s;
     let n = cfg.n_intervals();
     let m = cfg.substeps;
@@ -204,9 +203,13 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
         DistGen::new(cfg.disturbance[1], ts),
     ];
     let mut pending = [0.0; 2];
+    let mut fault_rt = crate::faults::FaultRuntime::new();
+    let mut held: ([f64; 2], Signals) = ([0.0; 2], Signals::default());
 
     for k in 0..=n {
         let t = k as f64 * ts;
+        // FAULT HOOK 1: plant parameters (payload loss).
+        let p = cfg.faults.params(t, cfg.plant);
         let ee = end_effector_at(&cfg.end_effector, t);
         // A prescribed h(t) is re-imposed at every sample, so its integration drift never builds up.
         if let EndEffectorInput::Prescribed { h_m, hd_mps, .. } = ee {
@@ -217,8 +220,11 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
             return Err(diverged(sig, t, v, lim, log));
         }
         let r = cfg.reference.eval(t);
-        let meas = sensors.measure(&s, lb);
+        // FAULT HOOK 2: measurement after the sensor (encoder faults).
+        let meas = fault_rt.measurement(&cfg.faults, t, ts, sensors.measure(&s, lb));
         let (cmd, sig) = match &mut drive {
+            // FAULT HOOK 3: sample schedule (a missed sample holds the last command).
+            Drive::Closed(_) if cfg.faults.skips_update(t, ts) => held,
             Drive::Closed(c) => {
                 let u = c.update(t, &meas, &r).u_n;
                 (u, c.signals())
@@ -237,12 +243,15 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
                 return Err(diverged(name, t, cmd[i], f64::INFINITY, log));
             }
         }
+        held = (cmd, sig);
         let sat = cfg.limits.clamp(cmd);
         let applied = if cfg.computation_delay {
             core::mem::replace(&mut pending, sat)
         } else {
             sat
         };
+        // FAULT HOOK 4: force at the carriages (drive faults, collision).
+        let applied = cfg.faults.command(t, &cfg.limits, applied);
         let d = [dist[0].at(t), dist[1].at(t)];
         let inp0 = PlantInputs {
             motor_force_n: applied,

@@ -26,6 +26,7 @@
 pub mod config;
 pub mod engine;
 pub mod error;
+pub mod faults;
 pub mod integrator;
 pub mod log;
 pub mod metrics;
@@ -40,6 +41,7 @@ pub use config::{
 };
 pub use engine::{run_closed_loop, run_open_loop, simulate, Drive};
 pub use error::{ConfigError, Divergence, MetricsError, SimError, TableError};
+pub use faults::{Fault, FaultKind, FaultList};
 pub use log::{Sample, SimLog, CSV_HEADER};
 pub use metrics::{ErrorStats, ForceStats, Metrics, MetricsOptions, RunStatus};
 pub use profile::{Disturbance, ForceProfile, ForceTable, OpenLoop};

@@ -471,10 +471,13 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
         .map(|f| 2.0 * std::f64::consts::PI * f);
     let mut f_lag = [0.0; 2];
     let mut pending = [0.0; 2];
+    let mut fault_rt = crate::faults::FaultRuntime::new();
+    let mut held: ([f64; 2], Signals) = ([0.0; 2], Signals::default());
 
     for k in 0..=n {
         let t = k as f64 * ts;
-        let mut p = p0;
+        // FAULT HOOK 1: plant parameters (payload loss).
+        let mut p = cfg.faults.params(t, p0);
         if let Some(pc) = truth.disturbances.payload {
             if t >= pc.t_s {
                 p.mh_kg += pc.delta_kg;
@@ -500,8 +503,11 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
             }
         }
         let r = cfg.reference.eval(t);
-        let meas = sensors.measure(&s6, lb);
+        // FAULT HOOK 2: measurement after the sensor (encoder faults).
+        let meas = fault_rt.measurement(&cfg.faults, t, ts, sensors.measure(&s6, lb));
         let (cmd, sig) = match &mut drive {
+            // FAULT HOOK 3: sample schedule (a missed sample holds the last command).
+            Drive::Closed(_) if cfg.faults.skips_update(t, ts) => held,
             Drive::Closed(c) => {
                 let u = c.update(t, &meas, &r).u_n;
                 (u, c.signals())
@@ -520,12 +526,15 @@ pub(crate) fn simulate_truth(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog
                 return Err(diverged(name, t, cmd[i], f64::INFINITY, log));
             }
         }
+        held = (cmd, sig);
         let sat = cfg.limits.clamp(cmd);
         let applied = if cfg.computation_delay {
             core::mem::replace(&mut pending, sat)
         } else {
             sat
         };
+        // FAULT HOOK 4: force at the carriages (drive faults, collision).
+        let applied = cfg.faults.command(t, &cfg.limits, applied);
         let mut ctx = Ctx {
             p,
             truth,
