@@ -177,6 +177,45 @@ enum Command {
         #[arg(long, short = 'q')]
         quiet: bool,
     },
+    /// Home and square the gantry from the scenario's initial (racked) state.
+    ///
+    /// One home switch per side (`[homing]`: switch positions, tolerance, home position,
+    /// search speed): each side stops at its switch, then both move by the stored offsets.
+    /// Writes summary.txt, homing.csv and figures/homing.svg|png (default out/<name>-home).
+    Home {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Output folder [default: out/<scenario name>-home].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Write even where the output folder holds files gantry did not write (the old
+        /// folder is kept as DIR.replaced-UNIXTIME).
+        #[arg(long)]
+        force: bool,
+        /// No notes.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
+    /// The fault campaign: every injected fault × fault time × speed (S1, S2 at full and half
+    /// amplitude) for every controller under the skew supervisor, on the realistic bench.
+    ///
+    /// Writes table.md (the worst time per law, fault and speed, with and without the
+    /// supervisor), cases.csv (every case) and figures (skew vs limits, the stop profile)
+    /// [default: out/faults].
+    Faults {
+        /// Output folder [default: out/faults].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Write even where the output folder holds files gantry did not write.
+        #[arg(long)]
+        force: bool,
+        /// Only S1 and S2 at full amplitude, two fault times each (a quick look).
+        #[arg(long)]
+        quick: bool,
+        /// No progress bar.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
     /// Print a fully commented scenario with every field, its unit and default.
     ///
     /// The output is itself a valid scenario: `gantry example > my.toml && gantry run my.toml`.
@@ -243,6 +282,18 @@ fn main() -> ExitCode {
             quiet,
         }),
         Command::Example => app::example(),
+        Command::Home {
+            scenario,
+            out,
+            force,
+            quiet,
+        } => gantry_cli::homing::home_file(&scenario, out.as_deref(), force, quiet),
+        Command::Faults {
+            out,
+            force,
+            quick,
+            quiet,
+        } => gantry_cli::fault_campaign::faults_cmd(out.as_deref(), force, quick, quiet),
         Command::Sweep {
             sweep,
             shard,

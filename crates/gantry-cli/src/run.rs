@@ -48,8 +48,16 @@ pub fn build_controller(
         ControllerSpec::Lqg(p) => Box::new(Lqg::new(*p, lim)?.with_guard(guard)?),
         ControllerSpec::OpenLoop(_) => return Ok(None),
     };
-    Ok(Some(match &sc.estimator {
+    let c = match &sc.estimator {
         Some(e) => crate::scenario::estimation::observe(c, e, &sc.sim.plant, lim)?,
+        None => c,
+    };
+    // `[safety]`: the skew supervisor goes around everything else.
+    Ok(Some(match sc.safety {
+        Some(p) => Box::new(gantry_core::safety::Supervisor::new(
+            crate::scenario::faults::Boxed(c),
+            p,
+        )?),
         None => c,
     }))
 }

@@ -18,27 +18,31 @@ use crate::error::ParamError;
 use crate::params::{finite, positive};
 use crate::trajectory::RefSample;
 
-/// Allowed beam yaw behind [`SkewLimits::default`], rad (1 mrad: 0.8 mm of skew on the 0.8 m
-/// beam; at `kr = 9500 N·m/rad` the beam joints then carry 9.5 N·m).
-pub const DEFAULT_ALLOWED_YAW_RAD: f64 = 1e-3;
+/// Allowed beam yaw behind [`SkewLimits::default`], rad (2 mrad: 1.6 mm of skew on the 0.8 m
+/// beam; at `kr = 9500 N·m/rad` the beam joints then carry 19 N·m). The warning at half of it
+/// (0.8 mm) clears the largest skew measured in normal runs on the realistic bench, 0.52 mm
+/// (master-slave on S2; `cargo run --release -p gantry-cli --example safety_margins`).
+pub const DEFAULT_ALLOWED_YAW_RAD: f64 = 2e-3;
 /// Motor distance `L_b` behind [`SkewLimits::default`], m (`docs/ASSUMPTIONS.md`).
 pub const DEFAULT_LB_M: f64 = 0.8;
 /// Time in which the fault skew-rate limit would cover the whole fault skew, s: the rate limit
-/// is `fault_skew / DEFAULT_RATE_HORIZON_S` (10 ms, 20 samples at 2 kHz).
-pub const DEFAULT_RATE_HORIZON_S: f64 = 0.01;
+/// is `fault_skew / DEFAULT_RATE_HORIZON_S` (2.5 ms, 5 samples at 2 kHz: 640 mm/s, warning
+/// 320 mm/s). The warning clears the largest measured skew rate of normal runs on the realistic
+/// bench, 243 mm/s (CCC's high-frequency chatter; same command as above).
+pub const DEFAULT_RATE_HORIZON_S: f64 = 2.5e-3;
 
 /// Warning and fault limits on the skew and the skew rate, with a hysteresis.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SkewLimits {
-    /// Warning limit on `|x1 − x2|`, m. Default half the fault limit (0.4 mm). Range: > 0,
+    /// Warning limit on `|x1 − x2|`, m. Default half the fault limit (0.8 mm). Range: > 0,
     /// ≤ `fault_skew_m`.
     pub warn_skew_m: f64,
-    /// Fault limit on `|x1 − x2|`, m. Default `allowed yaw · L_b` (0.8 mm). Range: > 0.
+    /// Fault limit on `|x1 − x2|`, m. Default `allowed yaw · L_b` (1.6 mm). Range: > 0.
     pub fault_skew_m: f64,
-    /// Warning limit on `|ẋ1 − ẋ2|`, m/s. Default half the fault limit (40 mm/s). Range: > 0,
+    /// Warning limit on `|ẋ1 − ẋ2|`, m/s. Default half the fault limit (320 mm/s). Range: > 0,
     /// ≤ `fault_rate_mps`.
     pub warn_rate_mps: f64,
-    /// Fault limit on `|ẋ1 − ẋ2|`, m/s. Default `fault_skew / 10 ms` (80 mm/s). Range: > 0.
+    /// Fault limit on `|ẋ1 − ẋ2|`, m/s. Default `fault_skew / 2.5 ms` (640 mm/s). Range: > 0.
     pub fault_rate_mps: f64,
     /// Hysteresis as a fraction of the warning limits: a warning clears once both signals are
     /// below `(1 − hysteresis)·warn`. Default 0.2. Range: 0 ≤ h < 1.
@@ -269,11 +273,21 @@ pub struct StopProfile {
 
 impl StopProfile {
     /// A profile starting at position `x` (m), velocity `v` (m/s), acceleration `a` (m/s²).
-    /// Non-finite values are replaced by a stop at rest at 0 (or at `x` when only `x` is finite).
+    /// Non-finite values are replaced by a stop at rest at 0 (or at `x` when only `x` is finite);
+    /// positions beyond ±1 km, speeds beyond ±1 km/s and accelerations beyond ±10⁶ m/s² (far
+    /// outside any stage) are clamped there, so every later sample stays finite.
     pub fn new(limits: StopLimits, x_m: f64, v_mps: f64, a_mps2: f64) -> Self {
-        let x = if x_m.is_finite() { x_m } else { 0.0 };
+        let x = if x_m.is_finite() {
+            x_m.clamp(-1e3, 1e3)
+        } else {
+            0.0
+        };
         let ok = v_mps.is_finite() && a_mps2.is_finite();
-        let (v, a) = if ok { (v_mps, a_mps2) } else { (0.0, 0.0) };
+        let (v, a) = if ok {
+            (v_mps.clamp(-1e3, 1e3), a_mps2.clamp(-1e6, 1e6))
+        } else {
+            (0.0, 0.0)
+        };
         Self {
             limits,
             x_m: x,
@@ -471,8 +485,9 @@ pub struct SupervisorParams {
     pub stop: StopLimits,
     /// Which level starts the stop. Default [`StopTrigger::Warning`].
     pub trigger: StopTrigger,
-    /// A side more than this ahead of the stop reference (in the direction of motion) is taken
-    /// as unable to stop, m; the reference then follows it. Default: the warning skew (0.4 mm).
+    /// A side more than this away from the stop reference (the farther of the two), with the
+    /// beam skewed by more than half of it, is taken as unable to follow the stop, m; the
+    /// reference then follows that side. Default: half the warning skew (0.4 mm).
     /// Range: > 0.
     pub follow_error_m: f64,
     /// Nominal sample period, s, used for the first step and when the measured period is not
@@ -487,7 +502,7 @@ impl Default for SupervisorParams {
             limits,
             stop: StopLimits::default(),
             trigger: StopTrigger::Warning,
-            follow_error_m: limits.warn_skew_m,
+            follow_error_m: 0.5 * limits.warn_skew_m,
             ts_s: 5e-4,
         }
     }
@@ -599,37 +614,41 @@ impl<C: Controller> Supervisor<C> {
     fn stop_reference(&mut self, t_s: f64, m: &Measurement) -> RefSample {
         let dt = self.period(t_s);
         let prev = self.profile.sample();
-        let dir = if prev.vel_mps < 0.0 { -1.0 } else { 1.0 };
         let mut follow = self.event.and_then(|e| e.follow).map(|f| f.0);
         if follow.is_none() && self.state == SupervisorState::Stopping {
-            for i in 0..2 {
-                let ahead = dir * (m.x_m[i] - prev.pos_m);
-                if ahead.is_finite() && ahead > self.params.follow_error_m {
-                    follow = Some(i);
-                    if let Some(e) = self.event.as_mut() {
-                        e.follow = Some((i, t_s));
-                    }
-                    break;
+            // The side farther from the stop reference (ahead: it cannot brake; behind: it
+            // cannot keep up), when it is that far and the beam is skewed its way.
+            let e = [m.x_m[0] - prev.pos_m, m.x_m[1] - prev.pos_m];
+            let i = if e[1].abs() > e[0].abs() { 1 } else { 0 };
+            let skew = (m.x_m[0] - m.x_m[1]).abs();
+            let fe = self.params.follow_error_m;
+            if e[i].is_finite() && skew.is_finite() && e[i].abs() > fe && skew > 0.5 * fe {
+                follow = Some(i);
+                if let Some(ev) = self.event.as_mut() {
+                    ev.follow = Some((i, t_s));
                 }
             }
         }
         let r = match follow {
             Some(i) if m.x_m[i].is_finite() && m.v_mps[i].is_finite() => {
-                // Follow the side that cannot stop; the profile continues from its state.
-                let v = m.v_mps[i];
-                let a = if self.profile.is_done() {
-                    0.0
-                } else {
-                    prev.acc_mps2
+                // Follow the side that cannot stop: its own measured position and velocity, no
+                // acceleration. That side's tracking error is then zero (the reference neither
+                // brakes nor pushes it: no feedback through the reference), the other side is
+                // pulled along, and both come to rest as the leading side does.
+                let f = RefSample {
+                    pos_m: m.x_m[i],
+                    vel_mps: m.v_mps[i],
+                    acc_mps2: 0.0,
                 };
-                self.profile = StopProfile::new(self.params.stop, m.x_m[i], v, a);
-                self.profile.advance(dt)
+                self.profile = StopProfile::new(self.params.stop, f.pos_m, 0.0, 0.0);
+                f
             }
             _ => self.profile.advance(dt),
         };
+        let at_rest = m.v_mps.iter().all(|v| v.abs() < 1e-3);
         if self.state == SupervisorState::Stopping
             && self.profile.is_done()
-            && (follow.is_none() || m.v_mps.iter().all(|v| v.abs() < 1e-3))
+            && (follow.is_none() || at_rest)
         {
             self.state = SupervisorState::Stopped;
             if let Some(e) = self.event.as_mut() {

@@ -8,6 +8,7 @@
 //! closest key for a misspelling.
 
 pub mod estimation;
+pub mod faults;
 pub mod plausible;
 pub mod schema;
 pub mod truth;
@@ -195,6 +196,10 @@ pub struct Scenario {
     pub output: OutputOptions,
     /// Remarks for the user (ignored tables, overrides), printed as notes.
     pub notes: Vec<String>,
+    /// The skew supervisor around the controller (`[safety]`), if on.
+    pub safety: Option<gantry_core::safety::SupervisorParams>,
+    /// Homing settings (`[homing]`), if given.
+    pub homing: Option<crate::homing::HomingParams>,
 }
 
 impl Scenario {
@@ -1136,6 +1141,7 @@ pub fn resolve(
         initial,
         sanity,
         truth: truth::resolve_truth(&f.truth),
+        faults: faults::resolve_faults(&f.fault, duration_s, plant.mh_kg)?,
     };
     plausible::sim(&sim)?;
     sim.validate().map_err(from_config)?;
@@ -1235,6 +1241,14 @@ pub fn resolve(
             steady_window_s,
             output,
             notes,
+            safety: faults::resolve_safety(&f.safety, plant.lb_m, ts_s)?,
+            homing: match &f.homing {
+                Some(h) => Some(
+                    crate::homing::HomingParams::from_toml(h)
+                        .map_err(|(path, message)| FieldError { path, message })?,
+                ),
+                None => None,
+            },
         },
         duration_s,
     ))

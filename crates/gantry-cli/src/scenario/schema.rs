@@ -84,6 +84,13 @@ pub struct ScenarioFile {
     pub truth: super::truth::TruthToml,
     /// Velocity/disturbance estimator in front of the controller.
     pub estimator: Option<super::estimation::EstimatorToml>,
+    /// `[[fault]]`: injected faults (`super::faults`).
+    #[serde(default)]
+    pub fault: Vec<super::faults::FaultToml>,
+    /// `[safety]`: the skew supervisor (`super::faults`).
+    pub safety: Option<super::faults::SafetyToml>,
+    /// `[homing]`: home switches and squaring (`crate::homing`).
+    pub homing: Option<crate::homing::HomingToml>,
 }
 
 /// Plant presets.
