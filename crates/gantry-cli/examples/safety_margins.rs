@@ -18,9 +18,15 @@ fn main() {
             for s in &log.samples {
                 let sk = (s.x1_meas - s.x2_meas).abs();
                 let r = (s.v1_est - s.v2_est).abs();
-                if sk > ms.0 { ms = (sk, s.t); }
-                if r > mr.0 { mr = (r, s.t); }
-                if s.t > 0.5 { mt = mt.max(r); }
+                if sk > ms.0 {
+                    ms = (sk, s.t);
+                }
+                if r > mr.0 {
+                    mr = (r, s.t);
+                }
+                if s.t > 0.5 {
+                    mt = mt.max(r);
+                }
             }
             println!("{:8} {:6} max meas skew {:8.1} µm at {:.3} | max skew rate {:8.2} mm/s at {:.4} | after 0.5 s {:8.2} mm/s", sp.name, LAWS[l], ms.0*1e6, ms.1, mr.0*1e3, mr.1, mt*1e3);
         }

@@ -192,21 +192,24 @@ pub fn run_case_log(
         }
         None => f64::NAN,
     };
-    Ok((CaseResult {
-        law: law_i,
-        fault,
-        speed: speed.name.clone(),
-        t_fault_s,
-        supervised: sup.is_some(),
-        peak_skew_m: if diverged.is_some() {
-            peak.max(base.sanity.max_abs_skew_m)
-        } else {
-            peak
+    Ok((
+        CaseResult {
+            law: law_i,
+            fault,
+            speed: speed.name.clone(),
+            t_fault_s,
+            supervised: sup.is_some(),
+            peak_skew_m: if diverged.is_some() {
+                peak.max(base.sanity.max_abs_skew_m)
+            } else {
+                peak
+            },
+            stop,
+            stop_distance_m,
+            diverged,
         },
-        stop,
-        stop_distance_m,
-        diverged,
-    }, log))
+        log,
+    ))
 }
 
 /// The campaign's result: every supervised case, and the unsupervised rerun of each worst case.
@@ -262,7 +265,10 @@ pub fn run_campaign(
     let worst: Vec<(CaseResult, CaseResult)> = groups
         .par_iter()
         .map(|w| {
-            let sp = speeds.iter().find(|s| s.name == w.speed).expect("speed of a case");
+            let sp = speeds
+                .iter()
+                .find(|s| s.name == w.speed)
+                .expect("speed of a case");
             let free = run_case(&base, w.law, sp, w.fault, w.t_fault_s, None, post_s);
             progress();
             free.map(|f| ((*w).clone(), f))
@@ -385,7 +391,8 @@ pub fn case_figures(
     let t0 = (r.t_fault_s - 0.1).max(0.0);
     let t1 = s.last().map_or(t0 + 1.0, |x| x.t);
     let w: Vec<&gantry_sim::Sample> = s.iter().filter(|x| x.t >= t0).collect();
-    let pts = |f: &dyn Fn(&gantry_sim::Sample) -> f64| w.iter().map(|x| (x.t, f(x))).collect::<Vec<_>>();
+    let pts =
+        |f: &dyn Fn(&gantry_sim::Sample) -> f64| w.iter().map(|x| (x.t, f(x))).collect::<Vec<_>>();
     let l = &p.limits;
     let title = format!(
         "{} on {}, {} at t = {:.3} s",
@@ -394,16 +401,29 @@ pub fn case_figures(
         r.fault.name(),
         r.t_fault_s
     );
-    let mut skew = Panel::new("Skew x1 − x2 against the monitor's limits", "t (s)", "x1 − x2")
-        .length()
-        .x_fixed(t0, t1)
-        .with(Series::line("true skew", blue, pts(&|x| x.e_s)).with_width(2))
-        .with(Series::line("measured skew", orange, pts(&|x| x.x1_meas - x.x2_meas)))
-        .with(Series::hline("warning (stop)", grey, l.warn_skew_m, (t0, t1)))
-        .with(Series::hline("", grey, -l.warn_skew_m, (t0, t1)))
-        .with(Series::hline("fault limit", red, l.fault_skew_m, (t0, t1)))
-        .with(Series::hline("", red, -l.fault_skew_m, (t0, t1)))
-        .mark(r.t_fault_s, "fault");
+    let mut skew = Panel::new(
+        "Skew x1 − x2 against the monitor's limits",
+        "t (s)",
+        "x1 − x2",
+    )
+    .length()
+    .x_fixed(t0, t1)
+    .with(Series::line("true skew", blue, pts(&|x| x.e_s)).with_width(2))
+    .with(Series::line(
+        "measured skew",
+        orange,
+        pts(&|x| x.x1_meas - x.x2_meas),
+    ))
+    .with(Series::hline(
+        "warning (stop)",
+        grey,
+        l.warn_skew_m,
+        (t0, t1),
+    ))
+    .with(Series::hline("", grey, -l.warn_skew_m, (t0, t1)))
+    .with(Series::hline("fault limit", red, l.fault_skew_m, (t0, t1)))
+    .with(Series::hline("", red, -l.fault_skew_m, (t0, t1)))
+    .mark(r.t_fault_s, "fault");
     if let Some((reason, t)) = r.stop {
         skew = skew.mark(t, format!("stop: {reason}"));
     }
@@ -411,7 +431,11 @@ pub fn case_figures(
         .length()
         .x_fixed(t0, t1)
         .with(Series::line("x (midpoint)", blue, pts(&|x| x.x)).with_width(2))
-        .with(Series::dashed("x_d (caller's reference)", grey, pts(&|x| x.x_ref)))
+        .with(Series::dashed(
+            "x_d (caller's reference)",
+            grey,
+            pts(&|x| x.x_ref),
+        ))
         .mark(r.t_fault_s, "fault");
     let mut vel = Panel::new("Carriage velocities", "t (s)", "velocity (m/s)")
         .x_fixed(t0, t1)
@@ -430,7 +454,8 @@ pub fn case_figures(
         vel = vel.mark(t, "stop");
         force = force.mark(t, "stop");
     }
-    let note = format!(
+    let note =
+        format!(
         "Peak true skew after the fault {:.1} µm (fault limit {:.0} µm); stop distance {:.1} mm{}.",
         r.peak_skew_m * 1e6,
         l.fault_skew_m * 1e6,
@@ -470,7 +495,10 @@ pub fn faults_cmd(
         crate::outdir::check_out_path(o)?;
     }
     let default_location = out.is_none();
-    let out = out.map_or_else(|| std::path::PathBuf::from("out/faults"), |p| p.to_path_buf());
+    let out = out.map_or_else(
+        || std::path::PathBuf::from("out/faults"),
+        |p| p.to_path_buf(),
+    );
     let dir = StagedDir::prepare(
         &out,
         Owner {

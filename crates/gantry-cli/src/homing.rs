@@ -80,10 +80,16 @@ impl HomingParams {
             search_speed_mps: t.search_speed_mps.unwrap_or(d.search_speed_mps),
             seed: t.seed.unwrap_or(d.seed),
         };
-        let bad = |f: &str, v: f64, r: &str| Err((format!("homing.{f}"), format!("homing.{f} = {v}: {r}")));
+        let bad = |f: &str, v: f64, r: &str| {
+            Err((format!("homing.{f}"), format!("homing.{f} = {v}: {r}")))
+        };
         for (i, s) in p.switch_m.iter().enumerate() {
             if !s.is_finite() || s.abs() > 10.0 {
-                return bad(&format!("switch_m[{i}]"), *s, "must be finite, within ±10 m");
+                return bad(
+                    &format!("switch_m[{i}]"),
+                    *s,
+                    "must be finite, within ±10 m",
+                );
             }
         }
         if !(p.tolerance_m.is_finite() && p.tolerance_m >= 0.0 && p.tolerance_m <= 0.01) {
@@ -92,9 +98,15 @@ impl HomingParams {
         if !(p.home_m.is_finite() && p.home_m.abs() <= 10.0) {
             return bad("home_m", p.home_m, "must be finite, within ±10 m");
         }
-        if !(p.search_speed_mps.is_finite() && p.search_speed_mps > 0.0 && p.search_speed_mps <= 0.5)
+        if !(p.search_speed_mps.is_finite()
+            && p.search_speed_mps > 0.0
+            && p.search_speed_mps <= 0.5)
         {
-            return bad("search_speed_mps", p.search_speed_mps, "must be in (0, 0.5] m/s");
+            return bad(
+                "search_speed_mps",
+                p.search_speed_mps,
+                "must be in (0, 0.5] m/s",
+            );
         }
         Ok(p)
     }
@@ -227,8 +239,8 @@ impl Controller for HomingSequence {
                 // Both sides together by their stored offsets, on one cosine ramp.
                 let s = ((t_s - self.move_t0) / self.move_len_s).clamp(0.0, 1.0);
                 let w = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
-                let wd = 0.5 * std::f64::consts::PI * (std::f64::consts::PI * s).sin()
-                    / self.move_len_s;
+                let wd =
+                    0.5 * std::f64::consts::PI * (std::f64::consts::PI * s).sin() / self.move_len_s;
                 for i in 0..2 {
                     let c = self.latched[i].unwrap_or(self.reading0[i]);
                     let off = self.p.home_m - self.p.switch_m[i];
@@ -340,8 +352,18 @@ pub fn figure(r: &HomingResult, name: &str) -> Figure {
         .x_fixed(0.0, t_end)
         .with(Series::line("x1", blue, pts(|x| x.x1)))
         .with(Series::line("x2", orange, pts(|x| x.x2)))
-        .with(Series::hline("switch 1", blue, r.params.switch_m[0], (0.0, t_end)))
-        .with(Series::hline("switch 2", orange, r.params.switch_m[1], (0.0, t_end)))
+        .with(Series::hline(
+            "switch 1",
+            blue,
+            r.params.switch_m[0],
+            (0.0, t_end),
+        ))
+        .with(Series::hline(
+            "switch 2",
+            orange,
+            r.params.switch_m[1],
+            (0.0, t_end),
+        ))
         .with(Series::hline("home", grey, r.params.home_m, (0.0, t_end)));
     let tol = r.params.tolerance_m;
     let mut skew = Panel::new("Skew x1 − x2 and the switch tolerance", "t (s)", "x1 − x2")
@@ -387,9 +409,8 @@ pub fn home_file(
     }
     let sc = crate::scenario::load(path, crate::scenario::Overrides::default())?;
     let p = sc.homing.unwrap_or_default();
-    let r = home(&sc.sim, p).map_err(|e| {
-        CliError::from(Diagnostic::file_level(&sc.file, format!("homing: {e}")))
-    })?;
+    let r = home(&sc.sim, p)
+        .map_err(|e| CliError::from(Diagnostic::file_level(&sc.file, format!("homing: {e}"))))?;
     let default_location = out.is_none();
     let out: PathBuf = out
         .map(Path::to_path_buf)
@@ -420,7 +441,15 @@ pub fn home_file(
     dir.with_file("figures/homing.png", |f| fig.write_png(f))?;
     let mut csv = String::from("t_s,x1_m,x2_m,skew_m,u1_n,u2_n\n");
     for s in &r.log.samples {
-        csv += &format!("{},{},{},{},{},{}\n", s.t, s.x1, s.x2, s.x1 - s.x2, s.u1, s.u2);
+        csv += &format!(
+            "{},{},{},{},{},{}\n",
+            s.t,
+            s.x1,
+            s.x2,
+            s.x1 - s.x2,
+            s.u1,
+            s.u2
+        );
     }
     dir.write("homing.csv", csv)?;
     let summary = summary(&r);

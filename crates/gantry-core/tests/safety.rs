@@ -57,7 +57,11 @@ fn warning_clears_only_below_the_hysteresis_band() {
 
 #[test]
 fn non_finite_input_is_a_fault() {
-    for (s, r) in [(f64::NAN, 0.0), (0.0, f64::INFINITY), (f64::NEG_INFINITY, 0.0)] {
+    for (s, r) in [
+        (f64::NAN, 0.0),
+        (0.0, f64::INFINITY),
+        (f64::NEG_INFINITY, 0.0),
+    ] {
         let mut m = SkewMonitor::new(SkewLimits::default());
         assert_eq!(m.step(s, r), SkewStatus::Fault);
     }
@@ -98,10 +102,21 @@ fn run_profile(lim: StopLimits, x: f64, v: f64, a: f64, dt: f64) -> Vec<(f64, f6
 fn stop_profile_reaches_rest_within_its_limits() {
     let lim = StopLimits::default();
     let dt = 5e-4;
-    for (v0, a0) in [(0.63, 0.0), (-0.63, 2.0), (0.5, 6.3), (0.5, -6.3), (1e-6, 0.0), (2.0, -9.0)] {
+    for (v0, a0) in [
+        (0.63, 0.0),
+        (-0.63, 2.0),
+        (0.5, 6.3),
+        (0.5, -6.3),
+        (1e-6, 0.0),
+        (2.0, -9.0),
+    ] {
         let s = run_profile(lim, 0.1, v0, a0, dt);
         let last = s.last().unwrap();
-        assert_eq!((last.2, last.3), (0.0, 0.0), "ends at rest from ({v0}, {a0})");
+        assert_eq!(
+            (last.2, last.3),
+            (0.0, 0.0),
+            "ends at rest from ({v0}, {a0})"
+        );
         let dir = v0.signum();
         for w in s.windows(2) {
             let (a, b) = (w[0], w[1]);
@@ -146,12 +161,14 @@ fn supervisor_stops_on_the_warning_and_records_why() {
     let mut m = Measurement::default();
     s.update(0.0, &m, &r);
     assert_eq!(s.state(), SupervisorState::Normal);
-    m.x_m[0] = p.limits.warn_skew_m;
+    // A skew rate at the warning limit (no skew yet, so no side to follow).
+    m.v_mps = [0.5 + p.limits.warn_rate_mps, 0.5];
     s.update(5e-4, &m, &r);
     assert_eq!(s.state(), SupervisorState::Stopping);
     let e = *s.stop_event().unwrap();
-    assert_eq!(e.reason, StopReason::SkewLimit(SkewStatus::Warning));
-    assert_eq!(e.reason.as_str(), "skew-warning");
+    assert_eq!(e.reason, StopReason::SkewRateLimit(SkewStatus::Warning));
+    assert_eq!(e.reason.as_str(), "skew-rate-warning");
+    assert!(e.follow.is_none());
     assert_eq!(e.t_s, 5e-4);
     // The profile brings the reference to rest; the supervisor then reports Stopped.
     let mut t = 5e-4;
@@ -164,6 +181,28 @@ fn supervisor_stops_on_the_warning_and_records_why() {
     s.reset();
     assert_eq!(s.state(), SupervisorState::Normal);
     assert!(s.stop_event().is_none());
+}
+
+#[test]
+fn a_skewed_side_off_the_stop_reference_is_followed() {
+    let p = SupervisorParams::default();
+    let mut s = Supervisor::new(pd(), p).unwrap();
+    let r = RefSample {
+        pos_m: 0.0,
+        vel_mps: 0.5,
+        acc_mps2: 0.0,
+    };
+    s.update(0.0, &Measurement::default(), &r);
+    // Motor 1 is the warning skew ahead of the reference and of motor 2, and moving on.
+    let m = Measurement {
+        x_m: [p.limits.warn_skew_m, 0.0],
+        v_mps: [0.5, 0.5],
+        ..Measurement::default()
+    };
+    s.update(5e-4, &m, &r);
+    let e = *s.stop_event().unwrap();
+    assert_eq!(e.reason, StopReason::SkewLimit(SkewStatus::Warning));
+    assert_eq!(e.follow.map(|f| f.0), Some(0));
 }
 
 #[test]
@@ -180,7 +219,10 @@ fn invalid_parameters_name_the_field() {
         follow_error_m: -1.0,
         ..SupervisorParams::default()
     };
-    assert_eq!(Supervisor::new(pd(), p).unwrap_err().field, "follow_error_m");
+    assert_eq!(
+        Supervisor::new(pd(), p).unwrap_err().field,
+        "follow_error_m"
+    );
 }
 
 fn any_f64() -> impl Strategy<Value = f64> {

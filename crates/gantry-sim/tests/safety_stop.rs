@@ -74,16 +74,31 @@ fn requested_stop_is_bumpless_within_force_limits_and_ends_at_rest() {
         let stop: Vec<_> = log.samples.iter().filter(|s| s.t >= t_stop).collect();
         for s in &stop {
             // Unsaturated: the stop needs less than the motors' peak force.
-            assert!(s.u1_unsat.abs() < cfg.limits.peak_n[0], "{law}: {}", s.u1_unsat);
-            assert!(s.u2_unsat.abs() < cfg.limits.peak_n[1], "{law}: {}", s.u2_unsat);
+            assert!(
+                s.u1_unsat.abs() < cfg.limits.peak_n[0],
+                "{law}: {}",
+                s.u1_unsat
+            );
+            assert!(
+                s.u2_unsat.abs() < cfg.limits.peak_n[1],
+                "{law}: {}",
+                s.u2_unsat
+            );
             assert!(s.e_s.abs() < 0.5 * SupervisorParams::default().limits.warn_skew_m);
         }
         let last = stop.last().unwrap();
-        assert!(last.v1.abs() < 1e-3 && last.v2.abs() < 1e-3, "{law}: not at rest");
+        assert!(
+            last.v1.abs() < 1e-3 && last.v2.abs() < 1e-3,
+            "{law}: not at rest"
+        );
         // The beam stops within the profile's distance (~0.6²/20 + 0.6·10/1000 ≈ 2.4 cm) of
         // where the stop began, plus the tracking error.
         let x0 = stop[0].x;
-        assert!((last.x - x0).abs() < 0.03, "{law}: stop distance {}", last.x - x0);
+        assert!(
+            (last.x - x0).abs() < 0.03,
+            "{law}: stop distance {}",
+            last.x - x0
+        );
     }
 }
 
@@ -106,7 +121,11 @@ fn drive_loss_hook_gives_zero_force_from_its_time_on_both_loops() {
         let cfg = with_fault(FaultKind::DriveLoss { side: 1 }, 0.3, realistic);
         let mut pd = Pd::new(PdGains::paper(), cfg.limits).unwrap();
         let log = run_closed_loop(&cfg, &mut pd).unwrap();
-        assert!(log.samples.iter().filter(|s| s.t >= 0.3).all(|s| s.u2 == 0.0));
+        assert!(log
+            .samples
+            .iter()
+            .filter(|s| s.t >= 0.3)
+            .all(|s| s.u2 == 0.0));
         assert!(log.samples.iter().any(|s| s.t < 0.3 && s.u2 != 0.0));
     }
 }
@@ -141,7 +160,9 @@ fn encoder_freeze_hook_holds_the_reading() {
     assert!(frozen.iter().all(|&x| x == frozen[0]));
     // ... while the carriage itself moves on.
     let moved = log.samples.iter().filter(|s| s.t >= 0.2).map(|s| s.x1);
-    let (lo, hi) = moved.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (lo, hi) = moved.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
     assert!(hi - lo > 1e-4);
 }
 

@@ -116,10 +116,7 @@ pub fn resolve_faults(
         let p = |f: &str| format!("fault[{i}].{f}");
         let kind = e.kind.as_deref().ok_or_else(|| FieldError {
             path: format!("fault[{i}]"),
-            message: format!(
-                "fault[{i}] has no kind (one of: {})",
-                KINDS.join(", ")
-            ),
+            message: format!("fault[{i}] has no kind (one of: {})", KINDS.join(", ")),
         })?;
         if !KINDS.contains(&kind) {
             return Err(bad(
