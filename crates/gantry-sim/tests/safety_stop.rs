@@ -150,7 +150,13 @@ fn overrun_hook_holds_the_command_on_the_missed_samples() {
 fn encoder_freeze_hook_holds_the_reading() {
     let cfg = with_fault(FaultKind::EncoderFreeze { side: 0 }, 0.2, true);
     let mut pd = Pd::new(PdGains::paper(), cfg.limits).unwrap();
-    let log = run_closed_loop(&cfg, &mut pd).unwrap();
+    // PD pushes the carriage whose reading froze until the beam racks past the simulator's
+    // limit (the runaway the fault campaign reports): the log up to there is enough.
+    let log = match run_closed_loop(&cfg, &mut pd) {
+        Ok(l) => l,
+        Err(gantry_sim::SimError::Diverged(d)) => d.log,
+        Err(e) => panic!("{e}"),
+    };
     let frozen: Vec<f64> = log
         .samples
         .iter()
