@@ -251,8 +251,8 @@ proptest! {
             let m = Measurement { x_m: [x1, x2], v_mps: [v1, v2], h_m: 0.1, hd_mps: 0.0 };
             let rf = RefSample { pos_m: r, vel_mps: rv, acc_mps2: 0.0 };
             let u = s.update(if k == 3 { dts[0] } else { t }, &m, &rf).u_n;
-            for i in 0..2 {
-                prop_assert!(u[i].is_finite() && u[i].abs() <= lim.peak_n[i]);
+            for (ui, peak) in u.iter().zip(lim.peak_n) {
+                prop_assert!(ui.is_finite() && ui.abs() <= peak);
             }
         }
     }
