@@ -28,6 +28,7 @@ pub mod csv_sink;
 pub mod decimate;
 pub mod engine;
 pub mod error;
+pub mod faults;
 pub mod integrator;
 pub mod log;
 pub mod metrics;
@@ -45,6 +46,7 @@ pub use csv_sink::CsvSink;
 pub use decimate::Decimator;
 pub use engine::{run_closed_loop, run_open_loop, simulate, simulate_into, Drive};
 pub use error::{ConfigError, Divergence, MetricsError, SimError, TableError};
+pub use faults::{Fault, FaultKind, FaultList};
 pub use log::{
     column_index, Column, ColumnSet, Sample, SimLog, COLUMNS, CSV_HEADER, LEGACY_HEADER,
 };
