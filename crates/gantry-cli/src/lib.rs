@@ -24,3 +24,4 @@ pub mod say;
 pub mod scenario;
 pub mod suggest;
 pub mod trace;
+pub mod tune;

@@ -177,6 +177,54 @@ enum Command {
         #[arg(long, short = 'q')]
         quiet: bool,
     },
+    /// Tune a law (or all six) for the scenario's bench by one procedure (docs/TUNING.md).
+    ///
+    /// Objective: the sum over the references of the steady-window RMS of e_s and e_x
+    /// (--weights). Constraints, the same for every law: no divergence, time at the force limit,
+    /// RMS force within the continuous rating, a chatter budget, and under every robustness
+    /// variant (one extra sample of delay, masses ±20 % with friction ×2/×0.5, beam modes −20 %
+    /// in frequency) the same limits and at most 3× the nominal objective. Writes the tuned
+    /// scenario (FILE, or DIR/<law>.toml with --controller all) and a Markdown report beside it.
+    /// Exit code 1 if a law meets not every constraint (its best candidate is still written).
+    Tune {
+        /// The scenario: bench, limits, sensors, steady window and starting gains.
+        scenario: PathBuf,
+        /// pd, ccc, master_slave, rscr, arscr, lqg or all [default: the scenario's].
+        #[arg(long, value_name = "KIND")]
+        controller: Option<String>,
+        /// Output file, or folder with --controller all [default: out/tune/<scenario>-<law>.toml
+        /// or out/tune/<scenario>/]. Only files gantry tune wrote are replaced.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Candidates the search evaluates (each one nominal run per reference).
+        #[arg(long, value_name = "N", default_value_t = gantry_cli::tune::DEFAULT_BUDGET)]
+        budget: usize,
+        /// Best candidates that may get the full robustness check.
+        #[arg(long, value_name = "N", default_value_t = gantry_cli::tune::DEFAULT_VERIFY)]
+        verify: usize,
+        /// Seed of the search (same seed, same output file).
+        #[arg(long, value_name = "S", default_value_t = 1)]
+        seed: u64,
+        /// References of the objective, comma-separated.
+        #[arg(long, value_name = "LIST", default_value = "s1,s2")]
+        references: String,
+        /// Weights SYNC,TRACK of RMS e_s and RMS e_x in the objective [default: 1,1].
+        #[arg(long, value_name = "WS,WX")]
+        weights: Option<String>,
+        /// Put the scenario on this bench first, as `gantry paper --bench` [default: as in the
+        /// scenario].
+        #[arg(long, value_enum)]
+        bench: Option<Bench>,
+        /// Shorten every run to this many seconds (steady window: its second half).
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        duration: Option<f64>,
+        /// Worker threads [default: all cores].
+        #[arg(long, short = 'j', value_name = "N")]
+        jobs: Option<usize>,
+        /// No progress bar and no summary.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
     /// Print a fully commented scenario with every field, its unit and default.
     ///
     /// The output is itself a valid scenario: `gantry example > my.toml && gantry run my.toml`.
@@ -262,6 +310,33 @@ fn main() -> ExitCode {
                 array,
             },
         ),
+        Command::Tune {
+            scenario,
+            controller,
+            out,
+            budget,
+            verify,
+            seed,
+            references,
+            weights,
+            bench,
+            duration,
+            jobs,
+            quiet,
+        } => gantry_cli::tune::tune_cmd(&gantry_cli::tune::TuneOptions {
+            scenario,
+            controller,
+            out,
+            budget,
+            verify,
+            seed,
+            references,
+            weights,
+            bench,
+            duration_s: duration,
+            jobs,
+            quiet,
+        }),
         Command::Merge { dirs, out, quiet } => {
             gantry_cli::campaign::merge_cmd(&dirs, out.as_deref(), quiet)
         }
