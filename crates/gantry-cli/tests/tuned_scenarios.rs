@@ -33,13 +33,18 @@ fn stored_tuned_scenarios_meet_every_constraint() {
             let rel = format!("scenarios/tuned/{bench}/{law}.toml");
             let path = root().join(&rel);
             let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{rel}: {e}"));
-            assert!(text.starts_with(HEADER_MARK), "{rel}: not a gantry tune output");
+            assert!(
+                text.starts_with(HEADER_MARK),
+                "{rel}: not a gantry tune output"
+            );
             assert!(
                 text.contains(&format!("kind = \"{law}\"")),
                 "{rel}: not a {law} scenario"
             );
             assert!(
-                root().join(format!("scenarios/tuned/{bench}/{law}.md")).exists(),
+                root()
+                    .join(format!("scenarios/tuned/{bench}/{law}.md"))
+                    .exists(),
                 "{rel}: its report is missing"
             );
             let (runs, checks) = recheck(
@@ -53,7 +58,12 @@ fn stored_tuned_scenarios_meet_every_constraint() {
             let broken: Vec<String> = checks
                 .iter()
                 .filter(|c| !c.met())
-                .map(|c| format!("{} ({}): {} > {} {}", c.name, c.case, c.value, c.limit, c.unit))
+                .map(|c| {
+                    format!(
+                        "{} ({}): {} > {} {}",
+                        c.name, c.case, c.value, c.limit, c.unit
+                    )
+                })
                 .collect();
             let expect_met = !NOT_MET.contains(&rel.as_str());
             let says_met = !text.contains("Every constraint NOT met");

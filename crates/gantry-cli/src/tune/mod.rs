@@ -221,8 +221,9 @@ impl LawSetup {
     /// The search's runs of a candidate: nominal on every reference, and the screened
     /// variants on the first.
     fn search_jobs(&self) -> Vec<(usize, Variant)> {
-        let mut j: Vec<(usize, Variant)> =
-            (0..self.ref_tables.len()).map(|i| (i, Variant::Nominal)).collect();
+        let mut j: Vec<(usize, Variant)> = (0..self.ref_tables.len())
+            .map(|i| (i, Variant::Nominal))
+            .collect();
         j.extend(eval::SCREENED.iter().map(|v| (0, *v)));
         j
     }
@@ -380,7 +381,11 @@ fn tune_law(setup: &LawSetup, opt: &Settings, pb: &ProgressBar) -> Result<LawRes
     let mut positions = vec![x0];
     let mut velocities = vec![vec![0.0; dims]];
     for _ in 1..n_particles {
-        positions.push((0..dims).map(|i| lo[i] + uniform(&mut rng) * (hi[i] - lo[i])).collect());
+        positions.push(
+            (0..dims)
+                .map(|i| lo[i] + uniform(&mut rng) * (hi[i] - lo[i]))
+                .collect(),
+        );
         velocities.push(
             (0..dims)
                 .map(|i| 0.25 * (hi[i] - lo[i]) * (2.0 * uniform(&mut rng) - 1.0))
@@ -434,7 +439,11 @@ fn tune_law(setup: &LawSetup, opt: &Settings, pb: &ProgressBar) -> Result<LawRes
     }
     let feasible: Vec<&Record> = unique
         .iter()
-        .filter(|r| eval::checks(&r.runs, opt.weights).iter().all(eval::Check::met))
+        .filter(|r| {
+            eval::checks(&r.runs, opt.weights)
+                .iter()
+                .all(eval::Check::met)
+        })
         .collect();
     let pool: Vec<&Record> = if feasible.is_empty() {
         unique.iter().take(1).collect()
@@ -753,10 +762,7 @@ pub fn tune(opt: &TuneOptions) -> Result<Vec<(PathBuf, LawResult)>, CliError> {
         if let Some(o) = out.as_table_mut() {
             o.insert(
                 "steady_window_s".into(),
-                toml::Value::Array(vec![
-                    toml::Value::Float(0.5 * d),
-                    toml::Value::Float(d),
-                ]),
+                toml::Value::Array(vec![toml::Value::Float(0.5 * d), toml::Value::Float(d)]),
             );
         }
     }
@@ -935,12 +941,18 @@ mod tests {
         let e = tune(&tiny(d.path(), "a.toml")).unwrap_err();
         assert_eq!(e.exit_code(), crate::diag::EXIT_BAD_INPUT);
         let m = e.to_string();
-        assert!(m.contains("s1-pd.toml:2:") && m.contains("plant.m1_kg"), "{m}");
+        assert!(
+            m.contains("s1-pd.toml:2:") && m.contains("plant.m1_kg"),
+            "{m}"
+        );
         assert!(!d.path().join("a.toml").exists());
         let mut o = tiny(d.path(), "a.toml");
         o.controller = Some("pid".into());
         std::fs::write(d.path().join("s1-pd.toml"), "").unwrap();
-        assert_eq!(tune(&o).unwrap_err().exit_code(), crate::diag::EXIT_BAD_INPUT);
+        assert_eq!(
+            tune(&o).unwrap_err().exit_code(),
+            crate::diag::EXIT_BAD_INPUT
+        );
         // A file gantry tune did not write is never replaced.
         std::fs::write(d.path().join("a.toml"), "mine").unwrap();
         let e = tune(&tiny(d.path(), "a.toml")).unwrap_err();
@@ -953,7 +965,10 @@ mod tests {
         let e = parse_laws("pid").unwrap_err();
         assert_eq!(e.exit_code(), crate::diag::EXIT_BAD_INPUT);
         let m = e.to_string();
-        assert!(m.contains("--controller \"pid\"") && m.contains("master_slave"), "{m}");
+        assert!(
+            m.contains("--controller \"pid\"") && m.contains("master_slave"),
+            "{m}"
+        );
         assert!(parse_laws("open_loop").is_err());
         assert_eq!(parse_laws("all").unwrap().len(), 6);
         assert_eq!(parse_laws("lqg").unwrap(), vec![ControllerKind::Lqg]);
@@ -963,7 +978,10 @@ mod tests {
     fn references_and_weights_are_checked() {
         assert_eq!(parse_references("s1,s2").unwrap(), vec!["s1", "s2"]);
         assert!(parse_references("s1,s1").is_err());
-        assert!(parse_references("s3").unwrap_err().to_string().contains("\"s3\""));
+        assert!(parse_references("s3")
+            .unwrap_err()
+            .to_string()
+            .contains("\"s3\""));
         assert_eq!(parse_weights(Some("2, 0.5")).unwrap().sync, 2.0);
         assert!(parse_weights(Some("0,0")).is_err());
         assert!(parse_weights(Some("1")).is_err());

@@ -182,7 +182,10 @@ pub(crate) fn markdown(r: &LawResult, s: &Settings) -> String {
         );
     }
     let _ = writeln!(m, "\n## Constraints\n");
-    let _ = writeln!(m, "| constraint | case | value | limit | margin | unit | met |");
+    let _ = writeln!(
+        m,
+        "| constraint | case | value | limit | margin | unit | met |"
+    );
     let _ = writeln!(m, "|---|---|---|---|---|---|---|");
     for c in &r.checks {
         let _ = writeln!(
@@ -242,11 +245,7 @@ pub(crate) fn summary_line(r: &LawResult, path: &Path) -> String {
         "{:<12} {} objective {} µm, {}{margin}, {:.0} s → {}",
         r.law.label(),
         if r.met { "ok " } else { "NOT MET" },
-        num(objective_of(
-            &r.runs,
-            Variant::Nominal,
-            r.weights
-        )),
+        num(objective_of(&r.runs, Variant::Nominal, r.weights)),
         if r.met {
             "every constraint met"
         } else {

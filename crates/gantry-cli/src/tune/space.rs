@@ -97,8 +97,22 @@ use Target::{Element as E, Scalar as S};
 const PD: [ParamDef; 4] = [
     p("kp_n_per_m[0]", "N/m", E("kp_n_per_m", 0), 1e4, 1e8, true),
     p("kp_n_per_m[1]", "N/m", E("kp_n_per_m", 1), 1e4, 1e8, true),
-    p("kd_n_s_per_m[0]", "N·s/m", E("kd_n_s_per_m", 0), 1e2, 1e6, true),
-    p("kd_n_s_per_m[1]", "N·s/m", E("kd_n_s_per_m", 1), 1e2, 1e6, true),
+    p(
+        "kd_n_s_per_m[0]",
+        "N·s/m",
+        E("kd_n_s_per_m", 0),
+        1e2,
+        1e6,
+        true,
+    ),
+    p(
+        "kd_n_s_per_m[1]",
+        "N·s/m",
+        E("kd_n_s_per_m", 1),
+        1e2,
+        1e6,
+        true,
+    ),
 ];
 
 /// CCC: PD gains, the integral gains and `β`.
@@ -107,8 +121,22 @@ const CCC: [ParamDef; 7] = [
     PD[1],
     PD[2],
     PD[3],
-    p("ki_n_per_m_s[0]", "N/(m·s)", E("ki_n_per_m_s", 0), 1e3, 1e9, true),
-    p("ki_n_per_m_s[1]", "N/(m·s)", E("ki_n_per_m_s", 1), 1e3, 1e9, true),
+    p(
+        "ki_n_per_m_s[0]",
+        "N/(m·s)",
+        E("ki_n_per_m_s", 0),
+        1e3,
+        1e9,
+        true,
+    ),
+    p(
+        "ki_n_per_m_s[1]",
+        "N/(m·s)",
+        E("ki_n_per_m_s", 1),
+        1e3,
+        1e9,
+        true,
+    ),
     p("beta", "–", S("beta"), 0.0, 4.0, false),
 ];
 
@@ -130,16 +158,51 @@ const ARSCR: [ParamDef; 7] = [
     RSCR[3],
     RSCR[4],
     RSCR[5],
-    p("gamma (× bench Γ)", "–", Target::GammaScale, 1e-3, 1e3, true),
+    p(
+        "gamma (× bench Γ)",
+        "–",
+        Target::GammaScale,
+        1e-3,
+        1e3,
+        true,
+    ),
 ];
 
 /// LQG (not from the paper): the two regulator bandwidths and the Kalman filter's two noise
 /// levels. The upper bandwidth bound stays below the controller's `1/(2π·Ts)` = 318 Hz limit.
 const LQG: [ParamDef; 4] = [
-    p("bandwidth_hz[0]", "Hz", E("bandwidth_hz", 0), 5.0, 200.0, true),
-    p("bandwidth_hz[1]", "Hz", E("bandwidth_hz", 1), 5.0, 200.0, true),
-    p("force_noise_rms_n", "N", S("force_noise_rms_n"), 1.0, 1e4, true),
-    p("drift_n_per_sqrt_s", "N/√s", S("drift_n_per_sqrt_s"), 1e2, 1e7, true),
+    p(
+        "bandwidth_hz[0]",
+        "Hz",
+        E("bandwidth_hz", 0),
+        5.0,
+        200.0,
+        true,
+    ),
+    p(
+        "bandwidth_hz[1]",
+        "Hz",
+        E("bandwidth_hz", 1),
+        5.0,
+        200.0,
+        true,
+    ),
+    p(
+        "force_noise_rms_n",
+        "N",
+        S("force_noise_rms_n"),
+        1.0,
+        1e4,
+        true,
+    ),
+    p(
+        "drift_n_per_sqrt_s",
+        "N/√s",
+        S("drift_n_per_sqrt_s"),
+        1e2,
+        1e7,
+        true,
+    ),
 ];
 
 /// The laws `gantry tune` tunes, in table order.
@@ -194,13 +257,16 @@ fn value_of(spec: &ControllerSpec, d: &ParamDef) -> f64 {
                     (s / 9.0).exp()
                 }
                 _ => f64::NAN,
-            }
+            };
         }
     };
     match spec {
         ControllerSpec::Pd(g) | ControllerSpec::MasterSlave(g) => pick(
             name,
-            &[("kp_n_per_m", g.kp_n_per_m), ("kd_n_s_per_m", g.kd_n_s_per_m)],
+            &[
+                ("kp_n_per_m", g.kp_n_per_m),
+                ("kd_n_s_per_m", g.kd_n_s_per_m),
+            ],
             &[],
             idx,
         ),
@@ -275,7 +341,15 @@ mod tests {
             for d in space(kind).unwrap() {
                 assert!(d.lo < d.hi, "{}", d.name);
                 let (a, b) = d.search_bounds();
-                for x in [a - 10.0, a, 0.5 * (a + b), b, b + 10.0, f64::NAN, f64::INFINITY] {
+                for x in [
+                    a - 10.0,
+                    a,
+                    0.5 * (a + b),
+                    b,
+                    b + 10.0,
+                    f64::NAN,
+                    f64::INFINITY,
+                ] {
                     let v = d.decode(x);
                     assert!(v >= d.lo && v <= d.hi, "{} {x} -> {v}", d.name);
                 }
