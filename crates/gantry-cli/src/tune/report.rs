@@ -144,9 +144,9 @@ pub(crate) fn markdown(r: &LawResult, s: &Settings) -> String {
             .iter()
             .all(super::eval::Check::met)
         {
-            ", feasible nominally"
+            ", feasible on the search's runs"
         } else {
-            ", infeasible nominally"
+            ", infeasible on the search's runs"
         }
     );
     let _ = writeln!(
