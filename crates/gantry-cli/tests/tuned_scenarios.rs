@@ -1,7 +1,7 @@
 //! The stored tuned scenarios (`scenarios/tuned/<bench>/<law>.toml`, written by `gantry tune`)
 //! still meet every constraint of the tuning procedure (`docs/TUNING.md`).
 //!
-//! Covered, for each of the six laws on both benches, on S1 and S2 (20 s runs): the nominal
+//! Covered, for each stored result in `STORED`, on S1 and S2 (20 s runs): the nominal
 //! bench, one extra sample of delay, and the plant-off variant that raises the loop gain
 //! (masses −20 %, friction ×0.5) — every per-run constraint (no divergence, time at the force
 //! limit, RMS force within the continuous rating, chatter budget) and the degradation bound of
@@ -15,8 +15,18 @@ use std::path::{Path, PathBuf};
 use gantry_cli::tune::eval::{Variant, Weights};
 use gantry_cli::tune::{recheck, HEADER_MARK};
 
-const LAWS: [&str; 6] = ["pd", "ccc", "master_slave", "rscr", "arscr", "lqg"];
-const BENCHES: [&str; 2] = ["realistic", "ideal"];
+/// The stored results, `(bench, law)`: every law on both benches once all are tuned.
+const STORED: &[(&str, &str)] = &[
+    ("ideal", "pd"),
+    ("ideal", "ccc"),
+    ("ideal", "master_slave"),
+    ("ideal", "rscr"),
+    ("ideal", "arscr"),
+    ("ideal", "lqg"),
+    ("realistic", "pd"),
+    ("realistic", "ccc"),
+    ("realistic", "master_slave"),
+];
 
 /// Stored results whose tuning did not meet every constraint (their header says so).
 const NOT_MET: &[&str] = &[];
@@ -28,8 +38,8 @@ fn root() -> PathBuf {
 #[test]
 fn stored_tuned_scenarios_meet_every_constraint() {
     let mut failures = Vec::new();
-    for bench in BENCHES {
-        for law in LAWS {
+    for &(bench, law) in STORED {
+        {
             let rel = format!("scenarios/tuned/{bench}/{law}.toml");
             let path = root().join(&rel);
             let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{rel}: {e}"));
