@@ -26,6 +26,7 @@ const STORED: &[(&str, &str)] = &[
     ("realistic", "pd"),
     ("realistic", "ccc"),
     ("realistic", "master_slave"),
+    ("realistic", "rscr"),
 ];
 
 /// Stored results whose tuning did not meet every constraint (their header says so).

@@ -357,6 +357,9 @@ fn same(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
+/// A verified candidate: met every constraint, its ranking key, values, runs and checks.
+type Finalist = (bool, f64, Vec<f64>, Vec<RunFigures>, Vec<eval::Check>);
+
 fn tune_law(setup: &LawSetup, opt: &Settings, pb: &ProgressBar) -> Result<LawResult, CliError> {
     let start_time = Instant::now();
     let dims = setup.space.len();
@@ -455,7 +458,7 @@ fn tune_law(setup: &LawSetup, opt: &Settings, pb: &ProgressBar) -> Result<LawRes
         .map_err(|e| CliError::RunFailed(format!("{}: {e}", setup.file)))?;
     let verify_jobs = setup.verify_jobs(&Variant::set_for(&scs0[0]));
     let mut verified = 0usize;
-    let mut best: Option<(bool, f64, Vec<f64>, Vec<RunFigures>, Vec<eval::Check>)> = None;
+    let mut best: Option<Finalist> = None;
     for round in pool.chunks(VERIFY_ROUND) {
         let results: Vec<Vec<RunFigures>> = round
             .par_iter()
