@@ -27,6 +27,7 @@ const STORED: &[(&str, &str)] = &[
     ("realistic", "ccc"),
     ("realistic", "master_slave"),
     ("realistic", "rscr"),
+    ("realistic", "arscr"),
 ];
 
 /// Stored results whose tuning did not meet every constraint (their header says so).
