@@ -28,4 +28,5 @@ pub mod say;
 pub mod scenario;
 pub mod suggest;
 pub mod trace;
+pub mod tune;
 pub mod tuned;
