@@ -336,11 +336,7 @@ impl ModeObserver {
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Inner {
-    Diff {
-        alpha: f64,
-        prev: Option<[f64; 2]>,
-        v: [f64; 2],
-    },
+    Diff(DiffVelocity),
     Model {
         obs: [ModeObserver; 2],
         has_d: bool,
@@ -366,16 +362,10 @@ impl Estimator {
         p.validate()?;
         let ts = p.ts_s;
         let inner = match p.kind {
-            EstimatorKind::Difference => Inner::Diff {
-                alpha: 1.0,
-                prev: None,
-                v: [0.0; 2],
-            },
-            EstimatorKind::LowPass { cutoff_hz } => Inner::Diff {
-                alpha: 1.0 - libm::exp(-2.0 * core::f64::consts::PI * cutoff_hz * ts),
-                prev: None,
-                v: [0.0; 2],
-            },
+            EstimatorKind::Difference => Inner::Diff(DiffVelocity::new(ts, None)?),
+            EstimatorKind::LowPass { cutoff_hz } => {
+                Inner::Diff(DiffVelocity::new(ts, Some(cutoff_hz))?)
+            }
             EstimatorKind::Kalman { force_noise_rms_n } => {
                 let modes = design_modes(design, p.h_design_m);
                 let l = 0.5 * design.lb_m;
@@ -449,7 +439,7 @@ impl Estimator {
     pub fn mode_observers(&self) -> Option<&[ModeObserver; 2]> {
         match &self.inner {
             Inner::Model { obs, .. } => Some(obs),
-            Inner::Diff { .. } => None,
+            Inner::Diff(_) => None,
         }
     }
 
@@ -466,10 +456,7 @@ impl Estimator {
     /// Forgets all history.
     pub fn reset(&mut self) {
         match &mut self.inner {
-            Inner::Diff { prev, v, .. } => {
-                *prev = None;
-                *v = [0.0; 2];
-            }
+            Inner::Diff(d) => d.reset(),
             Inner::Model { obs, .. } => obs.iter_mut().for_each(ModeObserver::reset),
         }
         self.last = Estimate::default();
@@ -479,22 +466,26 @@ impl Estimator {
     /// that acted over `[t_{k−1}, t_k)`. Non-finite inputs never reach the output: a non-finite
     /// position is skipped (the model predicts on), a non-finite force counts as 0 N.
     pub fn step(&mut self, x_m: [f64; 2], u_applied_n: [f64; 2]) -> Estimate {
+        self.step_with_period(x_m, u_applied_n, self.p.ts_s)
+    }
+
+    /// [`Estimator::step`] with the measured period `period_s` (s) since the last sample. The
+    /// difference/low-pass estimators divide by it and recompute their filter coefficient for
+    /// it (clamped by [`crate::control::clamp_period`]); the model-based ones keep the
+    /// configure-time `Φ(Ts)` (a ZOH per sample would cost a matrix exponential), so a period
+    /// error enters them as model error. `period_s = ts_s` is bit-identical to `step`.
+    pub fn step_with_period(
+        &mut self,
+        x_m: [f64; 2],
+        u_applied_n: [f64; 2],
+        period_s: f64,
+    ) -> Estimate {
         let est = match &mut self.inner {
-            Inner::Diff { alpha, prev, v } => {
-                let ok = x_m.iter().all(|x| x.is_finite());
-                if ok {
-                    if let Some(pv) = *prev {
-                        for i in 0..2 {
-                            let fd = (x_m[i] - pv[i]) / self.p.ts_s;
-                            let nv = v[i] + *alpha * (fd - v[i]);
-                            v[i] = if nv.is_finite() { nv } else { 0.0 };
-                        }
-                    }
-                    *prev = Some(x_m);
-                }
+            Inner::Diff(d) => {
+                let v = d.step_with_period(x_m, period_s);
                 Estimate {
-                    x_m: prev.unwrap_or([0.0; 2]),
-                    v_mps: *v,
+                    x_m: d.last_position().unwrap_or([0.0; 2]),
+                    v_mps: v,
                     disturbance_n: [0.0; 2],
                 }
             }
@@ -533,6 +524,181 @@ impl Estimator {
             disturbance_n: clean(est.disturbance_n),
         };
         self.last
+    }
+}
+
+/// The baseline velocity estimate of both motors: backward difference of the encoder
+/// positions, optionally through the first-order low-pass `v ← v + α(v_fd − v)`,
+/// `α = 1 − e^(−2π·f_c·Δt)`. The simulator's sensor chain uses this filter, so a real loop and
+/// the simulator compute the same velocities from the same readings. No plant model needed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DiffVelocity {
+    ts_s: f64,
+    cutoff_hz: Option<f64>,
+    /// `α` at the nominal `ts_s` (1 for the pure difference).
+    alpha: f64,
+    prev: Option<[f64; 2]>,
+    v_mps: [f64; 2],
+}
+
+impl Default for DiffVelocity {
+    /// The pure difference at the bench's 0.5 ms.
+    fn default() -> Self {
+        Self {
+            ts_s: 5e-4,
+            cutoff_hz: None,
+            alpha: 1.0,
+            prev: None,
+            v_mps: [0.0; 2],
+        }
+    }
+}
+
+impl DiffVelocity {
+    /// A filter at nominal period `ts_s` (s, > 0) with low-pass cut-off `cutoff_hz` (Hz, > 0),
+    /// or the pure difference for `None`. The first estimate is 0 m/s.
+    pub fn new(ts_s: f64, cutoff_hz: Option<f64>) -> Result<Self, ParamError> {
+        positive("ts_s", ts_s)?;
+        if let Some(fc) = cutoff_hz {
+            positive("cutoff_hz", fc)?;
+        }
+        Ok(Self {
+            ts_s,
+            cutoff_hz,
+            alpha: Self::alpha_for(cutoff_hz, ts_s),
+            prev: None,
+            v_mps: [0.0; 2],
+        })
+    }
+
+    fn alpha_for(cutoff_hz: Option<f64>, dt_s: f64) -> f64 {
+        match cutoff_hz {
+            None => 1.0,
+            Some(fc) => 1.0 - libm::exp(-2.0 * core::f64::consts::PI * fc * dt_s),
+        }
+    }
+
+    /// One sample at the nominal period.
+    pub fn step(&mut self, x_m: [f64; 2]) -> [f64; 2] {
+        self.step_with_period(x_m, self.ts_s)
+    }
+
+    /// One sample, `period_s` (s) after the last: the difference divides by the clamped
+    /// period and `α` is recomputed for it. A non-finite position skips the sample (the
+    /// estimate is held); a non-finite result restarts the estimate at 0 m/s.
+    pub fn step_with_period(&mut self, x_m: [f64; 2], period_s: f64) -> [f64; 2] {
+        if !x_m.iter().all(|x| x.is_finite()) {
+            return self.v_mps;
+        }
+        if let Some(pv) = self.prev {
+            let dt = crate::control::clamp_period(period_s, self.ts_s);
+            let alpha = if dt == self.ts_s {
+                self.alpha
+            } else {
+                Self::alpha_for(self.cutoff_hz, dt)
+            };
+            for i in 0..2 {
+                let fd = (x_m[i] - pv[i]) / dt;
+                let nv = self.v_mps[i] + alpha * (fd - self.v_mps[i]);
+                self.v_mps[i] = if nv.is_finite() { nv } else { 0.0 };
+            }
+        }
+        self.prev = Some(x_m);
+        self.v_mps
+    }
+
+    /// The last velocity estimate, m/s.
+    pub fn velocity(&self) -> [f64; 2] {
+        self.v_mps
+    }
+
+    /// The last accepted position, m (`None` before the first finite sample).
+    pub fn last_position(&self) -> Option<[f64; 2]> {
+        self.prev
+    }
+
+    /// Starts from `x_m` at rest (no difference across the gap): used when a loop is enabled
+    /// from the current reading.
+    pub fn prime(&mut self, x_m: [f64; 2]) {
+        self.v_mps = [0.0; 2];
+        self.prev = if x_m.iter().all(|x| x.is_finite()) {
+            Some(x_m)
+        } else {
+            None
+        };
+    }
+
+    /// Forgets all history.
+    pub fn reset(&mut self) {
+        self.prev = None;
+        self.v_mps = [0.0; 2];
+    }
+}
+
+/// Raw encoder counts in, the controller's [`crate::control::Measurement`] out: counts times
+/// the resolution give the positions, a [`DiffVelocity`] gives the velocities. The end-effector
+/// axis (`h`, `ḣ`) is passed through. Fixed size, no allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncoderPipeline {
+    resolution_m: [f64; 2],
+    offset_m: [f64; 2],
+    vel: DiffVelocity,
+}
+
+impl EncoderPipeline {
+    /// A pipeline for encoders of `resolution_m` (m per count, > 0, per motor) whose count 0 is
+    /// at `offset_m` (m, finite), with the velocity filter `vel`.
+    pub fn new(
+        resolution_m: [f64; 2],
+        offset_m: [f64; 2],
+        vel: DiffVelocity,
+    ) -> Result<Self, ParamError> {
+        positive("resolution_m[0]", resolution_m[0])?;
+        positive("resolution_m[1]", resolution_m[1])?;
+        finite("offset_m[0]", offset_m[0])?;
+        finite("offset_m[1]", offset_m[1])?;
+        Ok(Self {
+            resolution_m,
+            offset_m,
+            vel,
+        })
+    }
+
+    /// Positions, m, of the counts.
+    pub fn positions_m(&self, counts: [i64; 2]) -> [f64; 2] {
+        [
+            self.offset_m[0] + counts[0] as f64 * self.resolution_m[0],
+            self.offset_m[1] + counts[1] as f64 * self.resolution_m[1],
+        ]
+    }
+
+    /// One sample `period_s` (s) after the last: counts of both encoders, the end-effector's
+    /// `h_m` (m) and `hd_mps` (m/s).
+    pub fn measure(
+        &mut self,
+        counts: [i64; 2],
+        period_s: f64,
+        h_m: f64,
+        hd_mps: f64,
+    ) -> crate::control::Measurement {
+        let x_m = self.positions_m(counts);
+        let v_mps = self.vel.step_with_period(x_m, period_s);
+        crate::control::Measurement {
+            x_m,
+            v_mps,
+            h_m,
+            hd_mps,
+        }
+    }
+
+    /// The velocity filter (e.g. to [`DiffVelocity::prime`] it on activation).
+    pub fn velocity_filter_mut(&mut self) -> &mut DiffVelocity {
+        &mut self.vel
+    }
+
+    /// Forgets all history.
+    pub fn reset(&mut self) {
+        self.vel.reset();
     }
 }
 

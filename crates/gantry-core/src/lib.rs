@@ -17,6 +17,7 @@ pub mod control;
 pub mod design;
 pub mod error;
 pub mod estimator;
+pub mod lifecycle;
 pub mod linalg;
 pub mod model;
 pub mod params;

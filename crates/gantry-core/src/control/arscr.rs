@@ -563,6 +563,18 @@ impl LambdaMemo {
 
 impl Controller for Arscr {
     fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        self.update_with_period(t_s, self.p.ts_s, m, r)
+    }
+
+    /// The adaptation's Euler step is the measured period (clamped by
+    /// [`super::clamp_period`]); the discrete-time gain cap keeps the nominal `Ts`.
+    fn update_with_period(
+        &mut self,
+        t_s: f64,
+        period_s: f64,
+        m: &Measurement,
+        r: &RefSample,
+    ) -> Command {
         if !self.guard.check(t_s, m, r) {
             let u = self.guard.fallback();
             let mut sig = rejected_signals(u);
@@ -638,7 +650,7 @@ impl Controller for Arscr {
             for j in 0..9 {
                 rate[j] = p.gamma[j] * tau[j];
             }
-            self.proj.step(&mut self.xi_hat, &rate, p.ts_s);
+            self.proj.step(&mut self.xi_hat, &rate, super::clamp_period(period_s, p.ts_s));
         }
         self.sig = Signals {
             z1: [z1[0], z1[1]],

@@ -134,12 +134,23 @@ impl Ccc {
 
 impl Controller for Ccc {
     fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        self.update_with_period(t_s, self.gains.ts_s, m, r)
+    }
+
+    fn update_with_period(
+        &mut self,
+        t_s: f64,
+        period_s: f64,
+        m: &Measurement,
+        r: &RefSample,
+    ) -> Command {
         if !self.guard.check(t_s, m, r) {
             let u = self.guard.fallback();
             self.sig = rejected_signals(u);
             return Command { u_n: u };
         }
         let g = &self.gains;
+        let dt = super::clamp_period(period_s, g.ts_s);
         let e = [r.pos_m - m.x_m[0], r.pos_m - m.x_m[1]];
         let ed = [r.vel_mps - m.v_mps[0], r.vel_mps - m.v_mps[1]];
         let b = g.beta;
@@ -158,7 +169,7 @@ impl Controller for Ccc {
             let inside = u[i].abs() <= peak;
             let unwinding = (u[i] > peak && ec[i] < 0.0) || (u[i] < -peak && ec[i] > 0.0);
             if (inside || unwinding) && g.ki_n_per_m_s[i] > 0.0 {
-                let next = self.integral_m_s[i] + g.ts_s * ec[i];
+                let next = self.integral_m_s[i] + dt * ec[i];
                 let max_i = peak / g.ki_n_per_m_s[i];
                 if next.is_finite() {
                     self.integral_m_s[i] = next.clamp(-max_i, max_i);

@@ -103,12 +103,48 @@ pub trait Controller {
     /// Computes the command for sample time `t_s` (s) from a measurement and the reference
     /// `x_d, ẋ_d, ẍ_d` (m, m/s, m/s²). Real-time safe: no allocation, no I/O, no panic.
     fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command;
+    /// [`Controller::update`] with the measured period `period_s` (s) since the last sample:
+    /// integrators, adaptation and filters step by it (clamped by [`clamp_period`]) instead of
+    /// the configured `Ts`. Controllers without such state ignore it (the default). With
+    /// `period_s` equal to the configured `Ts` the result is bit-identical to `update`.
+    fn update_with_period(
+        &mut self,
+        t_s: f64,
+        period_s: f64,
+        m: &Measurement,
+        r: &RefSample,
+    ) -> Command {
+        let _ = period_s;
+        self.update(t_s, m, r)
+    }
     /// Returns the controller to its initial state (integrators, estimates, filters).
     fn reset(&mut self);
     /// The internal signals of the last update.
     fn signals(&self) -> Signals;
     /// A short name for logs and tables, e.g. `"PD"`.
     fn name(&self) -> &'static str;
+}
+
+/// Shortest measured period a controller or filter steps by, as a fraction of its nominal
+/// `Ts`: shorter periods are raised to it.
+pub const PERIOD_MIN_RATIO: f64 = 0.5;
+/// Longest measured period a controller or filter steps by, as a multiple of its nominal `Ts`:
+/// longer periods (a missed tick) are cut to it, so one late sample cannot make an Euler step
+/// of the adaptation or integrator arbitrarily large.
+pub const PERIOD_MAX_RATIO: f64 = 2.0;
+
+/// The step, s, a controller with nominal period `nominal_s` uses for a measured `period_s`:
+/// `period_s` clamped to `[PERIOD_MIN_RATIO, PERIOD_MAX_RATIO]·nominal_s`; a non-finite or
+/// non-positive `period_s` gives `nominal_s` (the [`crate::lifecycle`] wrapper faults on it).
+#[inline]
+pub fn clamp_period(period_s: f64, nominal_s: f64) -> f64 {
+    if period_s == nominal_s {
+        return nominal_s;
+    }
+    if !(period_s.is_finite() && period_s > 0.0) {
+        return nominal_s;
+    }
+    period_s.clamp(PERIOD_MIN_RATIO * nominal_s, PERIOD_MAX_RATIO * nominal_s)
 }
 
 /// True when every entry of the measurement is finite.
@@ -161,6 +197,15 @@ impl AnyController {
 impl Controller for AnyController {
     fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
         self.inner_mut().update(t_s, m, r)
+    }
+    fn update_with_period(
+        &mut self,
+        t_s: f64,
+        period_s: f64,
+        m: &Measurement,
+        r: &RefSample,
+    ) -> Command {
+        self.inner_mut().update_with_period(t_s, period_s, m, r)
     }
     fn reset(&mut self) {
         self.inner_mut().reset()

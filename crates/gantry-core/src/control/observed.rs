@@ -81,21 +81,26 @@ impl<C: Controller> Observed<C> {
     pub fn params(&self) -> &ObservedParams {
         &self.p
     }
-}
 
-impl<C: Controller> Controller for Observed<C> {
-    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+    /// One sample; `period_s = None` is the nominal path (`update`), unchanged bit for bit.
+    fn run(&mut self, t_s: f64, period_s: Option<f64>, m: &Measurement, r: &RefSample) -> Command {
         let applied = if self.p.delay {
             self.sent[1]
         } else {
             self.sent[0]
         };
-        let e = self.est.step(m.x_m, applied);
+        let e = match period_s {
+            Some(dt) => self.est.step_with_period(m.x_m, applied, dt),
+            None => self.est.step(m.x_m, applied),
+        };
         let mi = Measurement {
             v_mps: e.v_mps,
             ..*m
         };
-        let c = self.inner.update(t_s, &mi, r);
+        let c = match period_s {
+            Some(dt) => self.inner.update_with_period(t_s, dt, &mi, r),
+            None => self.inner.update(t_s, &mi, r),
+        };
         let mut sig = self.inner.signals();
         let mut u = c.u_n;
         if self.p.compensate && self.est.has_disturbance() && !sig.measurement_rejected {
@@ -110,6 +115,24 @@ impl<C: Controller> Controller for Observed<C> {
         self.sent = [u, self.sent[0]];
         self.sig = sig;
         Command { u_n: u }
+    }
+}
+
+impl<C: Controller> Controller for Observed<C> {
+    fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
+        self.run(t_s, None, m, r)
+    }
+
+    /// The period goes to the estimator ([`Estimator::step_with_period`]) and to the inner
+    /// controller.
+    fn update_with_period(
+        &mut self,
+        t_s: f64,
+        period_s: f64,
+        m: &Measurement,
+        r: &RefSample,
+    ) -> Command {
+        self.run(t_s, Some(period_s), m, r)
     }
 
     fn reset(&mut self) {
