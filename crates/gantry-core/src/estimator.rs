@@ -337,10 +337,7 @@ impl ModeObserver {
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Inner {
     Diff(DiffVelocity),
-    Model {
-        obs: [ModeObserver; 2],
-        has_d: bool,
-    },
+    Model { obs: [ModeObserver; 2], has_d: bool },
 }
 
 /// An estimator of the motor velocities (and, for [`EstimatorKind::Disturbance`], of the lumped

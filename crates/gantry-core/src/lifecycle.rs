@@ -221,8 +221,7 @@ impl<C: Controller> Managed<C> {
         if self.state != State::Inactive {
             return Status::InvalidTransition;
         }
-        if !crate::control::measurement_is_finite(m) || !u_before_n.iter().all(|u| u.is_finite())
-        {
+        if !crate::control::measurement_is_finite(m) || !u_before_n.iter().all(|u| u.is_finite()) {
             return Status::InvalidMeasurement;
         }
         if (m.x_m[0] - m.x_m[1]).abs() > self.p.max_skew_m {

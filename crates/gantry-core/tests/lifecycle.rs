@@ -9,7 +9,9 @@ use gantry_core::control::{
 };
 use gantry_core::estimator::{DiffVelocity, EncoderPipeline};
 use gantry_core::lifecycle::{FaultCause, LifecycleParams, Managed, State, Status};
-use gantry_core::model::{accelerations, motor_from_beam, EndEffectorInput, PlantInputs, PlantState};
+use gantry_core::model::{
+    accelerations, motor_from_beam, EndEffectorInput, PlantInputs, PlantState,
+};
 use gantry_core::params::{ForceLimits, PlantParams};
 use gantry_core::trajectory::{RefSample, Trajectory};
 
@@ -165,7 +167,10 @@ fn bumpless_activation_starts_at_the_steady_force() {
             steady[i]
         );
     }
-    assert!(steady[0].abs() > 30.0, "the PD must be holding the load: {steady:?}");
+    assert!(
+        steady[0].abs() > 30.0,
+        "the PD must be holding the load: {steady:?}"
+    );
     // And no jump afterwards: over the first 50 ms no per-sample change exceeds ARSCR's own
     // steady-state chatter by more than 10 %.
     assert!(
@@ -292,7 +297,8 @@ fn fault_on_each_cause_and_no_command_after_it() {
     // Bad periods: NaN, negative, zero.
     for bad_dt in [f64::NAN, -TS, 0.0, f64::INFINITY] {
         assert_fault(managed_arscr(p), Status::FaultPeriod, |c, t| {
-            c.step(t, bad_dt, &Measurement::default(), &hold(0.0)).status
+            c.step(t, bad_dt, &Measurement::default(), &hold(0.0))
+                .status
         });
     }
     // External fault input (the seam for a safety monitor).

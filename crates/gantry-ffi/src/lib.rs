@@ -19,8 +19,8 @@ pub mod plant;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use gantry_core::control::{
-    AnyController, Arscr, ArscrParams, Ccc, CccGains, Lqg, LqgParams, MasterSlave, Measurement,
-    Pd, PdGains,
+    AnyController, Arscr, ArscrParams, Ccc, CccGains, Lqg, LqgParams, MasterSlave, Measurement, Pd,
+    PdGains,
 };
 use gantry_core::estimator::{DiffVelocity, EncoderPipeline};
 use gantry_core::lifecycle::{FaultCause, LifecycleParams, Managed, Status};

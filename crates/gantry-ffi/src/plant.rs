@@ -3,8 +3,8 @@
 //! same order as `gantry_sim::simulate`, so a C loop built from these calls reproduces the
 //! simulator's run bit for bit (`tests/abi.rs` checks it).
 
-use gantry_core::model::{accelerations, motor_from_beam, EndEffectorInput, PlantInputs};
 use gantry_core::model::PlantState;
+use gantry_core::model::{accelerations, motor_from_beam, EndEffectorInput, PlantInputs};
 use gantry_core::params::PlantParams;
 use gantry_core::trajectory::Trajectory;
 use gantry_sim::integrator::{rk4_step_with_k1, N_STATE};
@@ -76,7 +76,8 @@ impl GantryPlant {
 
     /// A prescribed `h(t)` is re-imposed at every sample, as the simulator does.
     fn impose_h(&mut self) {
-        if let EndEffectorInput::Prescribed { h_m, hd_mps, .. } = end_effector(&self.cfg, self.t_s())
+        if let EndEffectorInput::Prescribed { h_m, hd_mps, .. } =
+            end_effector(&self.cfg, self.t_s())
         {
             self.s[2] = h_m;
             self.s[5] = hd_mps;
@@ -203,7 +204,10 @@ pub unsafe extern "C" fn gantry_plant_motor_positions(
 
 /// Writes the plant state `(x m, θ rad, h m, ẋ m/s, θ̇ rad/s, ḣ m/s)` to `state` (6 values).
 #[no_mangle]
-pub unsafe extern "C" fn gantry_plant_state(p: *const GantryPlant, state: *mut f64) -> GantryStatus {
+pub unsafe extern "C" fn gantry_plant_state(
+    p: *const GantryPlant,
+    state: *mut f64,
+) -> GantryStatus {
     guarded(|| {
         if p.is_null() || state.is_null() {
             return GantryStatus::NullPointer;
@@ -220,7 +224,10 @@ pub unsafe extern "C" fn gantry_plant_state(p: *const GantryPlant, state: *mut f
 /// Integrates one sample with the motor forces `u_n` (2 values, N) held. Returns
 /// `FAULT_NON_FINITE` (state unchanged) if the plant diverged.
 #[no_mangle]
-pub unsafe extern "C" fn gantry_plant_advance(p: *mut GantryPlant, u_n: *const f64) -> GantryStatus {
+pub unsafe extern "C" fn gantry_plant_advance(
+    p: *mut GantryPlant,
+    u_n: *const f64,
+) -> GantryStatus {
     guarded(|| {
         if p.is_null() || u_n.is_null() {
             return GantryStatus::NullPointer;

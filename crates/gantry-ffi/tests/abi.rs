@@ -24,11 +24,20 @@ fn abi_loop(duration_s: f64) -> Vec<[f64; 4]> {
         let mut ap = std::mem::zeroed::<GantryArscrParams>();
         assert_eq!(gantry_arscr_params_default(&mut ap), GantryStatus::Ok);
         let mut c = ptr::null_mut();
-        assert_eq!(gantry_controller_new_arscr(&ap, &lc, &mut c), GantryStatus::Ok);
+        assert_eq!(
+            gantry_controller_new_arscr(&ap, &lc, &mut c),
+            GantryStatus::Ok
+        );
         let mut enc = ptr::null_mut();
-        assert_eq!(gantry_encoder_new(1e-6, TS, 500.0, &mut enc), GantryStatus::Ok);
+        assert_eq!(
+            gantry_encoder_new(1e-6, TS, 500.0, &mut enc),
+            GantryStatus::Ok
+        );
         let mut plant = ptr::null_mut();
-        assert_eq!(gantry_plant_new_paper(TS, gantry_sim::DEFAULT_SUBSTEPS, 0.1, &mut plant), GantryStatus::Ok);
+        assert_eq!(
+            gantry_plant_new_paper(TS, gantry_sim::DEFAULT_SUBSTEPS, 0.1, &mut plant),
+            GantryStatus::Ok
+        );
         let mut m = GantryMeasurement::default();
         let mut counts = [0i64; 2];
         let mut x = [0.0; 2];
@@ -36,18 +45,27 @@ fn abi_loop(duration_s: f64) -> Vec<[f64; 4]> {
         let mut r = GantryReference::default();
         for k in 0..=n {
             let t = k as f64 * TS;
-            assert_eq!(gantry_plant_counts(plant, 1e-6, counts.as_mut_ptr()), GantryStatus::Ok);
+            assert_eq!(
+                gantry_plant_counts(plant, 1e-6, counts.as_mut_ptr()),
+                GantryStatus::Ok
+            );
             assert_eq!(
                 gantry_encoder_measure(enc, counts.as_ptr(), TS, 0.1, 0.0, &mut m),
                 GantryStatus::Ok
             );
             if k == 0 {
-                assert_eq!(gantry_controller_activate(c, &m, u.as_ptr()), GantryStatus::Ok);
+                assert_eq!(
+                    gantry_controller_activate(c, &m, u.as_ptr()),
+                    GantryStatus::Ok
+                );
             }
             assert_eq!(gantry_reference_s1(t, &mut r), GantryStatus::Ok);
             let st = gantry_controller_step(c, t, TS, &m, &r, u.as_mut_ptr());
             assert_eq!(st, GantryStatus::Ok, "sample {k}");
-            assert_eq!(gantry_plant_motor_positions(plant, x.as_mut_ptr()), GantryStatus::Ok);
+            assert_eq!(
+                gantry_plant_motor_positions(plant, x.as_mut_ptr()),
+                GantryStatus::Ok
+            );
             out.push([u[0], u[1], x[0], x[1]]);
             if k == n {
                 break;
@@ -79,9 +97,20 @@ fn s1_arscr_through_the_abi_is_bit_identical_to_the_simulator() {
         }
     }
     // The run does something: S1 moves by over 0.1 m and is tracked to under 0.1 mm.
-    let max_ref = log.samples.iter().map(|s| s.x_ref.abs()).fold(0.0, f64::max);
-    let max_err = log.samples.iter().map(|s| (s.x1 - s.x_ref).abs()).fold(0.0, f64::max);
-    assert!(max_ref > 0.1 && max_err < 1e-4, "max |x_ref| {max_ref}, max |e1| {max_err}");
+    let max_ref = log
+        .samples
+        .iter()
+        .map(|s| s.x_ref.abs())
+        .fold(0.0, f64::max);
+    let max_err = log
+        .samples
+        .iter()
+        .map(|s| (s.x1 - s.x_ref).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        max_ref > 0.1 && max_err < 1e-4,
+        "max |x_ref| {max_ref}, max |e1| {max_err}"
+    );
 }
 
 #[test]
@@ -100,7 +129,10 @@ fn null_pointers_and_bad_parameters_give_status_codes() {
             GantryControllerKind::Arscr,
             GantryControllerKind::Lqg,
         ] {
-            assert_eq!(gantry_controller_new(kind, ptr::null(), &mut c), GantryStatus::Ok);
+            assert_eq!(
+                gantry_controller_new(kind, ptr::null(), &mut c),
+                GantryStatus::Ok
+            );
             let m = GantryMeasurement::default();
             let r = GantryReference::default();
             let mut u = [1.0; 2];
@@ -109,7 +141,10 @@ fn null_pointers_and_bad_parameters_give_status_codes() {
                 GantryStatus::Inactive
             );
             assert_eq!(u, [0.0; 2]);
-            assert_eq!(gantry_controller_activate(c, &m, u.as_ptr()), GantryStatus::Ok);
+            assert_eq!(
+                gantry_controller_activate(c, &m, u.as_ptr()),
+                GantryStatus::Ok
+            );
             assert_eq!(
                 gantry_controller_step(c, 0.0, f64::NAN, &m, &r, u.as_mut_ptr()),
                 GantryStatus::FaultPeriod
@@ -139,6 +174,9 @@ fn null_pointers_and_bad_parameters_give_status_codes() {
             GantryStatus::InvalidParameter
         );
         gantry_controller_free(ptr::null_mut());
-        assert_eq!(gantry_controller_deactivate(ptr::null_mut()), GantryStatus::NullPointer);
+        assert_eq!(
+            gantry_controller_deactivate(ptr::null_mut()),
+            GantryStatus::NullPointer
+        );
     }
 }

@@ -113,7 +113,14 @@ mod tests {
         let (mut prev, mut v): (Option<[f64; 2]>, [f64; 2]) = (None, [0.0; 2]);
         for k in 0..4000 {
             let t = k as f64 * ts;
-            let st = [0.2 * (3.1 * t).sin(), 1e-5 * (7.0 * t).cos(), 0.1, 0.0, 0.0, 0.0];
+            let st = [
+                0.2 * (3.1 * t).sin(),
+                1e-5 * (7.0 * t).cos(),
+                0.1,
+                0.0,
+                0.0,
+                0.0,
+            ];
             let m = s.measure(&st, 0.8);
             if let Some(p) = prev {
                 for i in 0..2 {

@@ -650,7 +650,11 @@ impl Controller for Arscr {
             for j in 0..9 {
                 rate[j] = p.gamma[j] * tau[j];
             }
-            self.proj.step(&mut self.xi_hat, &rate, super::clamp_period(period_s, p.ts_s));
+            self.proj.step(
+                &mut self.xi_hat,
+                &rate,
+                super::clamp_period(period_s, p.ts_s),
+            );
         }
         self.sig = Signals {
             z1: [z1[0], z1[1]],
