@@ -2,7 +2,7 @@
 #   make -C examples/c check        (needs `cargo build -p gantry-ffi --release` first)
 ROOT    := $(abspath ../..)
 TARGET  ?= $(ROOT)/target/release
-CC      ?= gcc
+CC      := gcc
 CFLAGS  ?= -O2 -std=c11 -Wall -Wextra -Werror -pedantic
 DURATION ?= 20
 
