@@ -6,9 +6,9 @@ CC      := gcc
 CFLAGS  ?= -O2 -std=c11 -Wall -Wextra -Werror -pedantic
 DURATION ?= 20
 
-s1_arscr: s1_arscr.c $(ROOT)/crates/gantry-ffi/include/gantry.h $(TARGET)/libgantry.a
+s1_arscr: s1_arscr.c $(ROOT)/crates/gantry-ffi/include/gantry.h $(TARGET)/libgantry_ffi.a
 	$(CC) $(CFLAGS) -I$(ROOT)/crates/gantry-ffi/include -o $@ s1_arscr.c \
-	    $(TARGET)/libgantry.a -lm -lpthread -ldl
+	    $(TARGET)/libgantry_ffi.a -lm -lpthread -ldl
 
 check: s1_arscr
 	./s1_arscr $(DURATION) > $(ROOT)/target/c-s1.txt

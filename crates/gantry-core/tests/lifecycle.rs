@@ -3,6 +3,7 @@
 //!
 //! The plant is the core's own model (`gantry_core::model::accelerations`) integrated by RK4
 //! here, with 1 µm encoders read through [`EncoderPipeline`]: the loop a user writes.
+#![allow(clippy::needless_range_loop)]
 
 use gantry_core::control::{
     Arscr, ArscrParams, Command, Controller, Measurement, Pd, PdGains, Signals,

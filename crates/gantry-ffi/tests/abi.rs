@@ -3,7 +3,7 @@
 
 use std::ptr;
 
-use gantry::*;
+use gantry_ffi::*;
 use gantry_core::control::{Arscr, ArscrParams};
 use gantry_sim::{run_closed_loop, SimConfig};
 
