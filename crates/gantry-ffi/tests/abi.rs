@@ -3,8 +3,8 @@
 
 use std::ptr;
 
-use gantry_ffi::*;
 use gantry_core::control::{Arscr, ArscrParams};
+use gantry_ffi::*;
 use gantry_sim::{run_closed_loop, SimConfig};
 
 const TS: f64 = 5e-4;
