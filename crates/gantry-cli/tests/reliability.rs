@@ -355,14 +355,15 @@ fn crashes_broken_pipe_ends_quietly() {
 fn resources_long_runs_are_refused_up_front_with_the_numbers() {
     let tmp = tempfile::tempdir().unwrap();
     // The logs stream to disk, so memory no longer grows with the duration (issue 10): what a
-    // run holds is bounded per run. A machine with 20 MB free cannot hold the paper's eight.
+    // run holds is bounded per run. A machine with 20 MB free cannot hold the paper's twelve runs
+    // of Table 1 (six laws on S1 and S2).
     let o = gantry()
         .current_dir(tmp.path())
         .env("GANTRY_MEMORY_BUDGET_MB", "20")
         .args(["paper", "--duration", "3600", "--out", "p"])
         .output()
         .unwrap();
-    assert_refused(&o, &["MB of memory", "8 run(s)", "per run"]);
+    assert_refused(&o, &["MB of memory", "12 run(s)", "per run"]);
     assert!(!tmp.path().join("p").exists());
     assert!(leftovers(tmp.path()).is_empty());
 }

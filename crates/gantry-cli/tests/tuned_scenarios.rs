@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use gantry_cli::tune::eval::{Variant, Weights};
 use gantry_cli::tune::{recheck, HEADER_MARK};
 
-/// The stored results, `(bench, law)`: every law on both benches once all are tuned.
+/// The stored results, `(bench, law)`: every law on both benches.
 const STORED: &[(&str, &str)] = &[
     ("ideal", "pd"),
     ("ideal", "ccc"),
@@ -28,6 +28,7 @@ const STORED: &[(&str, &str)] = &[
     ("realistic", "master_slave"),
     ("realistic", "rscr"),
     ("realistic", "arscr"),
+    ("realistic", "lqg"),
 ];
 
 /// Stored results whose tuning did not meet every constraint (their header says so).

@@ -518,7 +518,7 @@ mod tests {
         let m = ColumnMap::parse("time=time_s, x1=enc1 ,h=none").unwrap();
         assert_eq!(m.time, "time_s");
         assert_eq!(m.x1, "enc1");
-        assert_eq!(m.x2, "x2_meas");
+        assert_eq!(m.x2, "x2_meas_m");
         assert_eq!(m.h, None);
         let e = ColumnMap::parse("speed=v").unwrap_err().to_string();
         assert!(e.contains("unknown key `speed`"), "{e}");
@@ -549,8 +549,12 @@ mod tests {
         let e = msg(&wrong);
         assert!(e.contains("missing column for `u1`"), "{e}");
         // Two candidates are an error naming both, not a guess.
+        // (The default name `u1_n` matches exactly, so ask for the bare `u1`.)
         let two = log(300, good).replacen("u1,u2,", "u1_n,u1_N,", 1);
-        let e = msg(&two);
+        let m = ColumnMap::parse("u1=u1,u2=u1_N").unwrap();
+        let e = read_csv(two.as_bytes(), "log.csv", &m)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("ambiguous column for `u1`"), "{e}");
     }
 
@@ -559,7 +563,7 @@ mod tests {
         let no_col = log(300, good).replacen("x2_meas", "x2_enc", 1);
         let e = msg(&no_col);
         assert!(
-            e.starts_with("log.csv:1: column `x2_meas`: missing column for `x2`"),
+            e.starts_with("log.csv:1: column `x2_meas_m`: missing column for `x2`"),
             "{e}"
         );
 

@@ -81,7 +81,15 @@ impl PyScenario {
     /// Runs the scenario (the GIL is released meanwhile).
     fn run(&self, py: Python<'_>) -> PyResult<PyRun> {
         let sc = self.inner.clone();
-        let r = py.allow_threads(move || gantry_cli::run::run(&sc));
+        // The full-rate log (the run's own `log` is thinned for figures): Python users get
+        // every sample, as `log.csv` has them.
+        let r = py.allow_threads(move || {
+            let mut full = gantry_sim::SimLog::default();
+            gantry_cli::run::run_into(&sc, &mut full).map(|mut r| {
+                r.log = full;
+                r
+            })
+        });
         r.map(|inner| PyRun { inner })
             .map_err(ParameterError::new_err)
     }

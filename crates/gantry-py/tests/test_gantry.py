@@ -67,7 +67,7 @@ def test_log_arrays_equal_the_commands_log_csv(s1_run, tmp_path):
 
 def test_metrics_are_those_of_the_log(s1_run):
     m = s1_run.metrics()["whole"]
-    es = s1_run.log["e_s"]
+    es = s1_run.log["e_s_m"]
     assert m["e_s_max_abs_m"] == pytest.approx(np.max(np.abs(es)), rel=1e-12)
     assert m["e_s_rms_m"] == pytest.approx(math.sqrt(np.mean(es * es)), rel=1e-9)
     assert 0.0 < m["e_x_rms_m"] < 1e-3
@@ -77,7 +77,7 @@ def test_pandas_frame_has_the_csv_columns(s1_run):
     pd = pytest.importorskip("pandas")
     df = s1_run.to_pandas()
     assert list(df.columns) == s1_run.columns
-    assert np.array_equal(df["u1"].to_numpy(), s1_run.log["u1"])
+    assert np.array_equal(df["u1_n"].to_numpy(), s1_run.log["u1_n"])
 
 
 def test_bad_scenario_raises_scenario_error_naming_file_and_field(tmp_path):

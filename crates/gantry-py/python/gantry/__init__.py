@@ -4,7 +4,7 @@ Every quantity is SI; log columns carry the names of the CSV log's header.
 
 >>> import gantry
 >>> run = gantry.run_scenario("scenarios/paper/s1-arscr.toml", duration_s=1.0)
->>> run.log["e_s"].shape            # numpy arrays, one per log column
+>>> run.log["e_s_m"].shape            # numpy arrays, one per log column
 >>> run.metrics()["whole"]["e_s_rms_m"]
 >>> df = run.to_pandas()            # when pandas is installed
 
