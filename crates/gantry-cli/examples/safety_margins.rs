@@ -6,7 +6,7 @@ use gantry_sim::run_closed_loop;
 fn main() {
     let base = base_config();
     for sp in campaign_speeds() {
-        for l in 0..LAWS.len() {
+        for (l, name) in LAWS.iter().enumerate() {
             let mut cfg = base;
             cfg.reference = sp.reference;
             cfg.duration_s = 4.0;
@@ -28,7 +28,7 @@ fn main() {
                     mt = mt.max(r);
                 }
             }
-            println!("{:8} {:6} max meas skew {:8.1} µm at {:.3} | max skew rate {:8.2} mm/s at {:.4} | after 0.5 s {:8.2} mm/s", sp.name, LAWS[l], ms.0*1e6, ms.1, mr.0*1e3, mr.1, mt*1e3);
+            println!("{:8} {:6} max meas skew {:8.1} µm at {:.3} | max skew rate {:8.2} mm/s at {:.4} | after 0.5 s {:8.2} mm/s", sp.name, name, ms.0*1e6, ms.1, mr.0*1e3, mr.1, mt*1e3);
         }
     }
 }

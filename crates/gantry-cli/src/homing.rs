@@ -241,6 +241,7 @@ impl Controller for HomingSequence {
                 let w = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
                 let wd =
                     0.5 * std::f64::consts::PI * (std::f64::consts::PI * s).sin() / self.move_len_s;
+                #[allow(clippy::needless_range_loop)] // side i indexes five per-side arrays
                 for i in 0..2 {
                     let c = self.latched[i].unwrap_or(self.reading0[i]);
                     let off = self.p.home_m - self.p.switch_m[i];
@@ -302,6 +303,7 @@ pub fn home(cfg: &SimConfig, p: HomingParams) -> Result<HomingResult, String> {
     let ic = &cfg.initial;
     let lb = cfg.plant.lb_m;
     let x0 = [ic.x_m - 0.5 * ic.skew_m, ic.x_m + 0.5 * ic.skew_m];
+    #[allow(clippy::needless_range_loop)] // side i indexes x0 and the switches, and is named
     for i in 0..2 {
         if x0[i] >= p.switch_m[i] {
             return Err(format!(

@@ -556,8 +556,8 @@ fn data_ranges(p: &Panel, k: f64) -> (Range<f64>, Range<f64>) {
         if !p.log_y {
             return (xr.0..xr.1, a..b);
         }
-        if a > 0.0 {
-            return (xr.0..xr.1, a..b);
+        if a > 0.0 && b.is_finite() {
+            return (xr.0..xr.1, a.max(b * 1e-15)..b);
         }
     }
     let yr = match p.y_extent() {
@@ -571,7 +571,11 @@ fn data_ranges(p: &Panel, k: f64) -> (Range<f64>, Range<f64>) {
         } else {
             (yr.0, yr.1)
         };
-        (lo / 1.3)..(hi * 1.3)
+        // At most 15 decades, finite: plotters' log-axis key points never end on a range that
+        // reaches subnormal numbers or infinity (a stopped supervised run's V(t) did that).
+        let hi = (hi * 1.3).min(1e300);
+        let lo = (lo / 1.3).max(hi * 1e-15);
+        lo..hi
     } else {
         let span = yr.1 - yr.0;
         let pad = if span > 0.0 {
@@ -973,6 +977,27 @@ mod tests {
             !has(&svg, "10") && !has(&svg, "0.001") && !has(&svg, "0.1"),
             "{t:?}"
         );
+    }
+
+    /// `gantry run scenarios/fault-drive-loss.toml` hung in plotters' log-axis key points: the
+    /// stopped supervised run's V(t) reached subnormal values, a log range of ~330 decades.
+    #[test]
+    fn fault_drive_loss_run_hung_on_a_log_axis() {
+        let fig = Figure::new(
+            "log",
+            "log",
+            vec![Panel::new("V", "t (s)", "V (J)").log().with(Series::line(
+                "",
+                BLUE,
+                vec![(0.0, 1e-320), (0.5, 1e-200), (1.0, 1e10)],
+            ))],
+            1,
+            (500, 300),
+        );
+        // It returns (the bug was that it never did), with log tick labels on the kept decades.
+        let svg = fig.to_svg().unwrap();
+        let t = texts(&svg);
+        assert!(t.iter().any(|l| l.starts_with("1e")), "{t:?}");
     }
 
     #[test]
