@@ -39,7 +39,8 @@ pub const METRIC_COLUMNS: [&str; 11] = [
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CliEngine;
 
-fn load(t: &ScenarioText<'_>) -> Result<Scenario, Problem> {
+/// Loads a campaign's scenario text with its duration override; errors become located problems.
+pub(crate) fn load(t: &ScenarioText<'_>) -> Result<Scenario, Problem> {
     let ov = Overrides {
         duration_s: t.duration_s,
     };

@@ -24,7 +24,7 @@ use crate::plot::{Figure, Panel, Series};
 use crate::report::{self, esc, ReportInput, TERMINAL_COLUMNS};
 use crate::run::{preflight, run};
 use crate::say::{complain, say};
-use crate::scenario::{load_str, ControllerKind, Overrides};
+use crate::scenario::ControllerKind;
 use crate::tuned::{Tuned, LAWS};
 
 /// Most draws `--monte-carlo` accepts (each draw is twelve runs).
@@ -125,16 +125,7 @@ fn problem(message: String) -> Problem {
     }
 }
 
-fn load(t: &ScenarioText<'_>) -> Result<crate::scenario::Scenario, Problem> {
-    let ov = Overrides {
-        duration_s: t.duration_s,
-    };
-    load_str(t.file, t.default_name, t.src, t.base_dir, ov).map_err(|d| Problem {
-        field: d.field,
-        message: d.message,
-        span: d.span,
-    })
-}
+use crate::campaign::load;
 
 impl Engine for PaperEngine {
     fn metric_columns(&self) -> Vec<String> {
