@@ -80,7 +80,8 @@ fn from(r: &RunResult, t: f64) -> usize {
     r.trace.t_s.partition_point(|&s| s < t)
 }
 
-fn slug(s: &str) -> String {
+/// A name as a file stem: ASCII letters and digits lower-cased, anything else `_`.
+pub fn slug(s: &str) -> String {
     s.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() {
@@ -622,6 +623,41 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
         f = f.note(n);
     }
     Some(f)
+}
+
+/// The overlays of the runs on one reference (labelled `rf`): the errors compared (when there
+/// are two runs or more), the forces (`forces_fig`: file stem and title, which `gantry paper`
+/// numbers after the paper's figures), ARSCR's estimates and V(t) against the Theorem-1 bound.
+/// `gantry paper` and `gantry compare` both build their overlays here.
+pub fn reference_overlays(
+    set: &[&RunResult],
+    rf: &str,
+    compare_title: &str,
+    forces_fig: (&str, &str),
+) -> Vec<Figure> {
+    let l = slug(rf);
+    let mut figs = Vec::new();
+    if set.len() > 1 {
+        figs.push(comparison(set, &format!("compare_{l}"), compare_title));
+    }
+    figs.push(forces(set, forces_fig.0, forces_fig.1));
+    if let Some(a) = set.iter().find(|r| kind(r) == ControllerKind::Arscr) {
+        if let Some(f) = estimates(
+            a,
+            &format!("estimates_{l}"),
+            &format!("ARSCR parameter estimates on {rf} vs true bench values and bounds"),
+        ) {
+            figs.push(f);
+        }
+    }
+    if let Some(f) = lyapunov(
+        set,
+        &format!("lyapunov_{l}"),
+        &format!("V(t) against the Theorem-1 bound on {rf}"),
+    ) {
+        figs.push(f);
+    }
+    figs
 }
 
 /// The figures of a single `gantry run`.

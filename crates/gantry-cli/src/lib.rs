@@ -9,6 +9,7 @@
 pub mod app;
 pub mod bench;
 pub mod campaign;
+pub mod compare;
 pub mod describe;
 pub mod diag;
 pub mod fault_campaign;
@@ -22,6 +23,7 @@ pub mod montecarlo;
 pub mod outdir;
 pub mod paper;
 pub mod plot;
+pub mod plotlogs;
 pub mod report;
 pub mod run;
 pub mod say;

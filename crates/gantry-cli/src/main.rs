@@ -86,6 +86,40 @@ enum Command {
         #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
         log_format: LogFormat,
     },
+    /// Run several scenario files side by side: the comparison table, overlays and report.
+    ///
+    /// What `gantry paper` writes for the paper's runs, for any scenarios: the comparison table
+    /// (and the verdict on the paper's claims when a reference has PD, CCC, RSCR and ARSCR),
+    /// one figure per run, the overlays per reference (error envelopes, forces, estimates,
+    /// V(t)), logs/<name>.csv, scenarios/ and report.html [default out: out/compare].
+    Compare {
+        /// The scenario files (TOML); runs on one reference are overlaid.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Output folder [default: out/compare]. An existing folder is replaced only when it
+        /// is a previous gantry output holding nothing else (see --force).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Write even where the output folder holds files gantry did not write: the old folder
+        /// is kept beside the new one as DIR.replaced-UNIXTIME, never deleted.
+        #[arg(long)]
+        force: bool,
+        /// Worker threads for runs and figures [default: all cores].
+        #[arg(long, short = 'j', value_name = "N")]
+        jobs: Option<usize>,
+        /// No progress bar and no notes.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+        /// Replace every scenario's duration_s, s.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        duration: Option<f64>,
+        /// Print every column of the table (the default fits 100 columns).
+        #[arg(long)]
+        wide: bool,
+        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
+        log_format: LogFormat,
+    },
     /// Run one scenario file and write its log, table, figures and report.
     ///
     /// Writes into the output folder (default out/<scenario name>): log.csv, table.md,
@@ -354,6 +388,30 @@ fn main() -> ExitCode {
                 bench: Bench::Ideal,
                 log_format,
             },
+        ),
+        Command::Compare {
+            scenarios,
+            out,
+            force,
+            jobs,
+            quiet,
+            duration,
+            wide,
+            log_format,
+        } => gantry_cli::compare::compare(
+            &scenarios,
+            &RunOptions {
+                out,
+                force,
+                jobs,
+                quiet,
+                overrides: Overrides {
+                    duration_s: duration,
+                },
+                bench: Bench::Ideal,
+                log_format,
+            },
+            &gantry_cli::compare::CompareArgs { wide },
         ),
         Command::Check { scenarios, quiet } => app::check(&scenarios, quiet),
         Command::Identify {

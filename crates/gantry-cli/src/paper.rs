@@ -242,35 +242,15 @@ fn figures_of(printed: &[&RunResult]) -> Vec<Figure> {
             .filter(|r| r.scenario.reference_label == rf)
             .collect();
         let l = rf.to_lowercase();
-        figs.push(figures::comparison(
+        figs.extend(figures::reference_overlays(
             &set,
-            &format!("compare_{l}"),
+            rf,
             &format!("{rf}: the six controllers compared (gains as printed)"),
+            (
+                &format!("fig{no}_forces_{l}"),
+                &format!("Control forces on {rf} (cf. paper Fig. {no})"),
+            ),
         ));
-        figs.push(figures::forces(
-            &set,
-            &format!("fig{no}_forces_{l}"),
-            &format!("Control forces on {rf} (cf. paper Fig. {no})"),
-        ));
-        if let Some(a) = set
-            .iter()
-            .find(|r| r.scenario.controller.kind() == ControllerKind::Arscr)
-        {
-            if let Some(f) = figures::estimates(
-                a,
-                &format!("estimates_{l}"),
-                &format!("ARSCR parameter estimates on {rf} vs true bench values and bounds"),
-            ) {
-                figs.push(f);
-            }
-        }
-        if let Some(f) = figures::lyapunov(
-            &set,
-            &format!("lyapunov_{l}"),
-            &format!("V(t) against the Theorem-1 bound on {rf}"),
-        ) {
-            figs.push(f);
-        }
     }
     figs
 }

@@ -1,0 +1,461 @@
+//! `gantry plot LOG... [--signals e_s,e_x,u1] [--from T0 --to T1] [--out FILE]`: re-plots saved
+//! logs, one panel per signal, the runs overlaid with each controller in its colour of every
+//! other figure ([`figures::controller_color`]). Logs are read only through
+//! `gantry_sim::logfile::read_log`; this module builds the figure from the columns read.
+
+use std::path::{Path, PathBuf};
+
+use plotters::style::RGBColor;
+
+use crate::diag::{CliError, Diagnostic};
+use crate::figures;
+use crate::plot::{decimate_minmax, Dash, Figure, Panel, Series};
+use crate::scenario::ControllerKind;
+
+/// The signals plotted when `--signals` is not given.
+pub const DEFAULT_SIGNALS: &str = "e_s,e_x,u1,u2";
+/// The output file when `--out` is not given.
+pub const DEFAULT_OUT: &str = "out/plot.png";
+/// Buckets of the min/max thinning per series (peaks kept; ~2 points per bucket).
+const BUCKETS: usize = 1000;
+/// Colours of runs whose controller is not known, in turn.
+const OTHERS: [RGBColor; 4] = [
+    RGBColor(0, 0, 0),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(227, 119, 194),
+];
+
+/// A read log as the plot sees it: where it came from and its named columns with units (the
+/// fields of `gantry_sim::logfile::LogTable`).
+#[derive(Clone, Copy, Debug)]
+pub struct LogView<'a> {
+    /// The file it was read from.
+    pub source: &'a Path,
+    /// Column names as in the file.
+    pub names: &'a [String],
+    /// Unit of each column (empty when the file has none).
+    pub units: &'a [String],
+    /// The columns, SI.
+    pub columns: &'a [Vec<f64>],
+}
+
+/// A signal resolved in one log: its display quantity, unit and values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signal<'a> {
+    /// The quantity without unit suffix (`e_s`, `u1`).
+    pub quantity: String,
+    /// Its unit (`m`, `N`; empty when unknown).
+    pub unit: String,
+    /// The values.
+    pub values: &'a [f64],
+}
+
+impl<'a> LogView<'a> {
+    /// The column `name` accepts the current (`e_s_m`) and the legacy (`e_s`) name of every
+    /// column of `docs/LOGS.md`, and any other column by its exact name.
+    pub fn signal(&self, name: &str) -> Option<Signal<'a>> {
+        let known = gantry_sim::column_index(name).map(|j| &gantry_sim::log::COLUMNS[j]);
+        let candidates: Vec<&str> = match known {
+            Some(c) => vec![c.name, c.legacy],
+            None => vec![name],
+        };
+        let i = self
+            .names
+            .iter()
+            .position(|n| candidates.contains(&n.as_str()))?;
+        let values = self.columns.get(i)?.as_slice();
+        let file_unit = self.units.get(i).map(|u| u.trim()).unwrap_or("");
+        let (quantity, unit) = match known {
+            Some(c) => (
+                c.legacy.to_string(),
+                if file_unit.is_empty() {
+                    c.unit
+                } else {
+                    file_unit
+                }
+                .to_string(),
+            ),
+            None => (name.to_string(), file_unit.to_string()),
+        };
+        Some(Signal {
+            quantity,
+            unit,
+            values,
+        })
+    }
+}
+
+/// The controller of a log from its file name: the last `-`/`.`-separated word of the stem
+/// that is a controller key (`paper-s1-arscr.csv` → ARSCR); for `log.csv` (what `gantry run`
+/// writes) the folder's name (`out/s1-pd/log.csv` → PD).
+pub fn controller_from_name(path: &Path) -> Option<ControllerKind> {
+    let stem = path.file_stem()?.to_string_lossy().into_owned();
+    let name = if stem == "log" {
+        path.parent()
+            .and_then(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or(stem)
+    } else {
+        stem
+    };
+    name.split(['-', '.', ' '])
+        .filter_map(|w| {
+            let w = w.to_ascii_lowercase();
+            ControllerKind::ALL.into_iter().find(|k| k.key() == w)
+        })
+        .next_back()
+}
+
+/// The legend name of a log: its stem, or `folder/log` for `gantry run`'s `log.csv`.
+pub fn run_label(path: &Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string());
+    match path.parent().and_then(|p| p.file_name()) {
+        Some(dir) if stem == "log" => format!("{}/{stem}", dir.to_string_lossy()),
+        _ => stem,
+    }
+}
+
+/// What to plot: signal names and the time window.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selection {
+    /// Signal names, in panel order.
+    pub signals: Vec<String>,
+    /// Window start, s (`None`: the earliest sample).
+    pub from_s: Option<f64>,
+    /// Window end, s (`None`: the latest sample).
+    pub to_s: Option<f64>,
+}
+
+/// Parses `--signals` (comma-separated, blanks ignored); an empty list is bad input.
+pub fn parse_signals(list: &str) -> Result<Vec<String>, CliError> {
+    let v: Vec<String> = list
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
+    if v.is_empty() {
+        return Err(CliError::BadOption(format!(
+            "--signals {list:?}: name at least one column, e.g. {DEFAULT_SIGNALS}"
+        )));
+    }
+    Ok(v)
+}
+
+fn bad(file: &Path, msg: String) -> CliError {
+    CliError::from(Diagnostic::file_level(&file.display().to_string(), msg))
+}
+
+/// The figure of `logs` for `sel`: one panel per signal on the time window, each log one
+/// series in its controller's colour (a second run of the same controller dashed). Bad input —
+/// a log without `t_s`, an unknown signal, a window with no samples — is an error naming the
+/// file and the value.
+pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figure, CliError> {
+    if let (Some(a), Some(b)) = (sel.from_s, sel.to_s) {
+        if a >= b {
+            return Err(CliError::BadOption(format!(
+                "--from {a} --to {b}: the window is empty (--from must be before --to)"
+            )));
+        }
+    }
+    for (opt, v) in [("--from", sel.from_s), ("--to", sel.to_s)] {
+        if let Some(v) = v.filter(|v| !v.is_finite()) {
+            return Err(CliError::BadOption(format!(
+                "{opt} {v}: must be a finite time in s"
+            )));
+        }
+    }
+    // Every log's time column and window first, so nothing is drawn from a bad set.
+    let mut spans = Vec::with_capacity(logs.len());
+    let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in logs {
+        let t = l
+            .signal("t_s")
+            .ok_or_else(|| {
+                bad(
+                    l.source,
+                    "no time column t_s (or t): not a gantry log".into(),
+                )
+            })?
+            .values;
+        let first = t.iter().copied().find(|v| v.is_finite());
+        let last = t.iter().rev().copied().find(|v| v.is_finite());
+        let (Some(first), Some(last)) = (first, last) else {
+            return Err(bad(l.source, "the log has no samples".into()));
+        };
+        let (a, b) = (sel.from_s.unwrap_or(first), sel.to_s.unwrap_or(last));
+        let i0 = t.partition_point(|&v| v < a);
+        let i1 = t.partition_point(|&v| v <= b);
+        if i0 >= i1 {
+            return Err(bad(
+                l.source,
+                format!(
+                    "no samples in the window [{a}, {b}] s (the log spans [{first}, {last}] s)"
+                ),
+            ));
+        }
+        t_lo = t_lo.min(a);
+        t_hi = t_hi.max(b);
+        spans.push((t, i0, i1));
+    }
+    if t_hi <= t_lo {
+        t_hi = t_lo + 1e-9_f64.max(t_lo.abs() * 1e-9);
+    }
+    let kinds: Vec<Option<ControllerKind>> = logs
+        .iter()
+        .map(|l| controller_from_name(l.source))
+        .collect();
+    let styles: Vec<(RGBColor, Dash)> = (0..logs.len())
+        .map(|i| {
+            let seen_before = (0..i).filter(|&j| kinds[j] == kinds[i]).count();
+            match kinds[i] {
+                Some(k) => (
+                    figures::controller_color(k),
+                    if seen_before == 0 {
+                        Dash::Solid
+                    } else {
+                        Dash::Dashed
+                    },
+                ),
+                None => (OTHERS[seen_before % OTHERS.len()], Dash::Solid),
+            }
+        })
+        .collect();
+    let mut panels = Vec::with_capacity(sel.signals.len());
+    for s in &sel.signals {
+        let mut panel: Option<Panel> = None;
+        for ((l, (t, i0, i1)), (color, dash)) in logs.iter().zip(&spans).zip(&styles) {
+            let sig = l.signal(s).ok_or_else(|| {
+                bad(
+                    l.source,
+                    format!(
+                        "no signal {s:?} (columns: {}; names of docs/LOGS.md, with or without \
+                         the unit suffix)",
+                        l.names.join(", ")
+                    ),
+                )
+            })?;
+            let p = panel.get_or_insert_with(|| {
+                let length = sig.unit == "m";
+                let y = if length || sig.unit.is_empty() {
+                    sig.quantity.clone()
+                } else {
+                    format!("{} ({})", sig.quantity, sig.unit)
+                };
+                let p = Panel::new(sig.quantity.clone(), "t (s)", &y).x_fixed(t_lo, t_hi);
+                if length {
+                    p.length()
+                } else {
+                    p
+                }
+            });
+            let n = sig.values.len().min(t.len());
+            let (a, b) = ((*i0).min(n), (*i1).min(n));
+            let pts = decimate_minmax(&t[a..b], &sig.values[a..b], BUCKETS);
+            let label = run_label(l.source);
+            let series = match dash {
+                Dash::Solid => Series::line(label, *color, pts).with_width(2),
+                Dash::Dashed => Series::dashed(label, *color, pts),
+            };
+            p.series.push(series);
+        }
+        if let Some(p) = panel {
+            panels.push(p);
+        }
+    }
+    let title = match logs {
+        [one] => run_label(one.source),
+        _ => format!("{} logs overlaid", logs.len()),
+    };
+    Ok(Figure::new(name, title, panels, 1, (1000, 300)))
+}
+
+/// The output format, from the file's extension (`.svg` or `.png`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutFormat {
+    /// An SVG document.
+    Svg,
+    /// A PNG image rasterised from the SVG.
+    Png,
+}
+
+/// The format `--out FILE` asks for; any other extension is bad input.
+pub fn out_format(path: &Path) -> Result<OutFormat, CliError> {
+    match path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .as_deref()
+    {
+        Some("svg") => Ok(OutFormat::Svg),
+        Some("png") => Ok(OutFormat::Png),
+        _ => Err(CliError::BadOption(format!(
+            "--out {}: the file must end in .svg or .png",
+            path.display()
+        ))),
+    }
+}
+
+/// Writes `bytes` to `path` whole or not at all: into a temporary file beside it, then
+/// renamed over it (the parent folder is created when missing).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent)
+        .with_context(|| format!("cannot create {}", parent.display()))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "plot".into());
+    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    let res = std::fs::write(&tmp, bytes)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .with_context(|| format!("cannot write {}", path.display()));
+    if res.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    res
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Owned {
+        source: PathBuf,
+        names: Vec<String>,
+        units: Vec<String>,
+        columns: Vec<Vec<f64>>,
+    }
+
+    impl Owned {
+        fn view(&self) -> LogView<'_> {
+            LogView {
+                source: &self.source,
+                names: &self.names,
+                units: &self.units,
+                columns: &self.columns,
+            }
+        }
+    }
+
+    fn log(path: &str, legacy: bool, t1: f64) -> Owned {
+        let t: Vec<f64> = (0..=1000).map(|i| i as f64 * t1 / 1000.0).collect();
+        let es: Vec<f64> = t.iter().map(|s| 3e-6 * s.sin()).collect();
+        let u1: Vec<f64> = t.iter().map(|s| 100.0 * s.cos()).collect();
+        let (names, units) = if legacy {
+            (vec!["t", "e_s", "u1"], vec!["", "", ""])
+        } else {
+            (vec!["t_s", "e_s_m", "u1_n"], vec!["s", "m", "N"])
+        };
+        Owned {
+            source: PathBuf::from(path),
+            names: names.into_iter().map(String::from).collect(),
+            units: units.into_iter().map(String::from).collect(),
+            columns: vec![t, es, u1],
+        }
+    }
+
+    fn sel(s: &str, from: Option<f64>, to: Option<f64>) -> Selection {
+        Selection {
+            signals: parse_signals(s).unwrap(),
+            from_s: from,
+            to_s: to,
+        }
+    }
+
+    #[test]
+    fn controller_and_label_come_from_the_file_name() {
+        let k = |p: &str| controller_from_name(Path::new(p));
+        assert_eq!(
+            k("out/paper/logs/paper-s1-arscr.csv"),
+            Some(ControllerKind::Arscr)
+        );
+        assert_eq!(
+            k("logs/tuned-s2-master_slave.csv"),
+            Some(ControllerKind::MasterSlave)
+        );
+        assert_eq!(k("out/s1-pd/log.csv"), Some(ControllerKind::Pd));
+        assert_eq!(k("out/lqg-s1-delay/log.parquet"), Some(ControllerKind::Lqg));
+        assert_eq!(k("bench-run-7.csv"), None);
+        assert_eq!(run_label(Path::new("out/s1-pd/log.csv")), "s1-pd/log");
+        assert_eq!(run_label(Path::new("a/paper-s1-pd.csv")), "paper-s1-pd");
+    }
+
+    #[test]
+    fn signals_resolve_by_current_and_legacy_names() {
+        for legacy in [false, true] {
+            let o = log("s1-pd.csv", legacy, 1.0);
+            let v = o.view();
+            for name in ["e_s", "e_s_m"] {
+                let s = v.signal(name).unwrap();
+                assert_eq!((s.quantity.as_str(), s.unit.as_str()), ("e_s", "m"));
+            }
+            assert_eq!(v.signal("u1").unwrap().unit, "N");
+            assert!(v.signal("e_x").is_none());
+        }
+    }
+
+    #[test]
+    fn overlay_colours_units_and_window() {
+        let a = log("logs/paper-s1-pd.csv", false, 2.0);
+        let b = log("logs/paper-s1-arscr.csv", true, 2.0);
+        let c = log("logs/tuned-s1-pd.csv", false, 2.0);
+        let views = [a.view(), b.view(), c.view()];
+        let f = figure(&views, &sel("e_s, u1", Some(0.5), Some(1.5)), "p").unwrap();
+        assert_eq!(f.panels.len(), 2);
+        let p = &f.panels[0];
+        assert!(p.length && p.y_label == "e_s");
+        assert_eq!(p.x_range, Some((0.5, 1.5)));
+        assert_eq!(f.panels[1].y_label, "u1 (N)");
+        let pd = figures::controller_color(ControllerKind::Pd);
+        assert_eq!(p.series[0].color, pd);
+        assert_eq!(p.series[2].color, pd, "same controller, same colour");
+        assert_eq!(p.series[2].dash, Dash::Dashed, "told apart by the dash");
+        assert_eq!(
+            p.series[1].color,
+            figures::controller_color(ControllerKind::Arscr)
+        );
+        assert!(p
+            .series
+            .iter()
+            .all(|s| s.points.iter().all(|&(t, _)| (0.5..=1.5).contains(&t))));
+        let (svg, lay) = f.to_svg_with_layout().unwrap();
+        assert_eq!(lay[0].y_label, "e_s (µm)");
+        assert!(svg.contains("paper-s1-arscr"));
+        // The whole run when no window is given.
+        let f = figure(&views[..1], &sel("e_s", None, None), "p").unwrap();
+        assert_eq!(f.panels[0].x_range, Some((0.0, 2.0)));
+        assert_eq!(f.title, "paper-s1-pd");
+    }
+
+    #[test]
+    fn bad_selections_are_named() {
+        let a = log("logs/paper-s1-pd.csv", false, 2.0);
+        let v = [a.view()];
+        let msg = |e: CliError| (e.exit_code(), e.to_string());
+        let (code, m) = msg(figure(&v, &sel("e_q", None, None), "p").unwrap_err());
+        assert_eq!(code, 2);
+        assert!(
+            m.contains("paper-s1-pd.csv") && m.contains("\"e_q\"") && m.contains("e_s_m"),
+            "{m}"
+        );
+        let (code, m) = msg(figure(&v, &sel("e_s", Some(5.0), Some(6.0)), "p").unwrap_err());
+        assert_eq!(code, 2);
+        assert!(
+            m.contains("no samples in the window [5, 6] s") && m.contains("[0, 2]"),
+            "{m}"
+        );
+        let (code, m) = msg(figure(&v, &sel("e_s", Some(1.0), Some(1.0)), "p").unwrap_err());
+        assert_eq!(code, 2);
+        assert!(m.contains("--from 1 --to 1"), "{m}");
+        assert!(parse_signals(" , ").is_err());
+        assert!(out_format(Path::new("a.pdf")).is_err());
+        assert_eq!(out_format(Path::new("a.PNG")).unwrap(), OutFormat::Png);
+    }
+}
