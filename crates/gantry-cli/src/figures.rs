@@ -75,6 +75,36 @@ fn common_span(runs: &[&RunResult]) -> (f64, f64) {
     (0.0, if t1 > 0.0 { t1 } else { 1.0 })
 }
 
+/// The legend names of runs drawn together: the controller's, with the scenario's name added
+/// where two runs of one controller meet (`gantry compare` of two PD tunings).
+pub fn run_labels(runs: &[&RunResult]) -> Vec<String> {
+    runs.iter()
+        .map(|r| {
+            let l = crate::report::controller_label(kind(r));
+            if runs.iter().filter(|q| kind(q) == kind(r)).count() > 1 {
+                format!("{l} · {}", r.scenario.name)
+            } else {
+                l.to_string()
+            }
+        })
+        .collect()
+}
+
+/// Each run's colour: its controller's, a darker shade for every second run of one controller.
+fn run_colors(runs: &[&RunResult]) -> Vec<RGBColor> {
+    (0..runs.len())
+        .map(|i| {
+            let c = controller_color(kind(runs[i]));
+            let before = runs[..i].iter().filter(|q| kind(q) == kind(runs[i])).count();
+            if before % 2 == 1 {
+                darker(c)
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
 /// Index of the first sample at or after `t`.
 fn from(r: &RunResult, t: f64) -> usize {
     r.trace.t_s.partition_point(|&s| s < t)
@@ -234,8 +264,7 @@ pub fn forces(runs: &[&RunResult], name: &str, title: &str) -> Figure {
         max_abs.max(1.0)
     } * 1.08;
     let mut panels = Vec::new();
-    for r in runs {
-        let c = controller_color(kind(r));
+    for ((r, name), c) in runs.iter().zip(run_labels(runs)).zip(run_colors(runs)) {
         let tr = &r.trace;
         let dist = disturbance_series(r);
         let marks = disturbance_steps(r);
@@ -267,11 +296,7 @@ pub fn forces(runs: &[&RunResult], name: &str, title: &str) -> Figure {
                 .with(Series::dashed("u2", darker(c), pts(t, &cut(&tr.u2_n))).with_width(1));
             with_markers(p, &marks)
         };
-        let label = format!(
-            "{} on {}",
-            crate::report::controller_label(kind(r)),
-            r.scenario.reference_label
-        );
+        let label = format!("{name} on {}", r.scenario.reference_label);
         panels.push(make(label.clone(), 0, t0, t1));
         if zoom {
             let a = from(r, t1 - TAIL_S);
@@ -377,10 +402,8 @@ pub fn comparison(runs: &[&RunResult], name: &str, title: &str) -> Figure {
     let mut env_x = Vec::new();
     let mut tail_s = Vec::new();
     let mut tail_x = Vec::new();
-    for r in runs {
+    for ((r, l), c) in runs.iter().zip(run_labels(runs)).zip(run_colors(runs)) {
         let tr = &r.trace;
-        let c = controller_color(kind(r));
-        let l = crate::report::controller_label(kind(r)).to_string();
         // 0.25 s windows, in rows of the thinned trace (about two rows per bucket).
         let row_s = match (tr.t_s.first(), tr.t_s.last()) {
             (Some(a), Some(b)) if tr.len() > 1 && b > a => (b - a) / (tr.len() - 1) as f64,
@@ -542,12 +565,14 @@ pub fn estimates(r: &RunResult, name: &str, title: &str) -> Option<Figure> {
 /// gain is capped in discrete time, see `gantry_core::control::arscr`). `None` when no run has `V`.
 pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> {
     let mut notes = Vec::new();
+    let labels = run_labels(runs);
+    let colors = run_colors(runs);
     let panels: Vec<Panel> = runs
         .iter()
-        .filter(|r| !r.trace.lyapunov.is_empty())
-        .map(|r| {
+        .zip(labels.iter().zip(colors))
+        .filter(|(r, _)| !r.trace.lyapunov.is_empty())
+        .map(|(r, (label, c))| {
             let tr = &r.trace;
-            let c = controller_color(kind(r));
             let (t0, t1) = span(r);
             let eps = match &r.scenario.controller {
                 ControllerSpec::Arscr(p) | ControllerSpec::Rscr(p) => p.epsilon_w,
@@ -575,7 +600,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
                      V's largest value over the last 10 % is {}, {:.1} decades lower: ε is the \
                      worst-case robust-term allowance of inequality (27), not the residual the \
                      run actually has.",
-                    crate::report::controller_label(kind(r)),
+                    label,
                     crate::plot::sci(floor),
                     crate::plot::sci(tail_v),
                     (floor / tail_v).log10()
@@ -584,7 +609,7 @@ pub fn lyapunov(runs: &[&RunResult], name: &str, title: &str) -> Option<Figure> 
             let mut p = Panel::new(
                 format!(
                     "{}: V(t) ≤ bound (λ = {:.2} 1/s, ε = {} W) at {:.1} % of plotted points",
-                    crate::report::controller_label(kind(r)),
+                    label,
                     lam,
                     eps,
                     100.0 * within

@@ -74,6 +74,12 @@ fn compare_writes_table_overlays_and_report() {
         );
         assert!(html.contains(&format!("<figure id=\"{n}\">")));
     }
+    // Two runs of one controller: one colour family, told apart by the scenario name.
+    let svg = fs::read_to_string(out.join("figures/compare_s1.svg")).unwrap();
+    assert!(svg.contains("PD · paper-s1-pd-2"), "legend names the second PD run");
+    assert!(svg.matches("PD · paper-s1-pd").count() > svg.matches("PD · paper-s1-pd-2").count());
+    // The same scenario twice gives the same curves, and the figure says so.
+    assert!(svg.contains("coincides with"));
     // Two laws of the paper's four on S1: no verdict is claimed.
     assert!(html.contains("No reference has all four controllers"));
 }
