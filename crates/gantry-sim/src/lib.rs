@@ -31,6 +31,7 @@ pub mod error;
 pub mod faults;
 pub mod integrator;
 pub mod log;
+pub mod logfile;
 pub mod metrics;
 pub mod profile;
 pub mod sensors;
@@ -50,6 +51,7 @@ pub use faults::{Fault, FaultKind, FaultList};
 pub use log::{
     column_index, Column, ColumnSet, Sample, SimLog, COLUMNS, CSV_HEADER, LEGACY_HEADER,
 };
+pub use logfile::{read_log, LogReadError, LogTable};
 pub use metrics::{
     ErrorStats, ForceStats, Metrics, MetricsAccumulator, MetricsOptions, RunStatus, Window,
 };
