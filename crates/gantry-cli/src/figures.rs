@@ -95,7 +95,10 @@ fn run_colors(runs: &[&RunResult]) -> Vec<RGBColor> {
     (0..runs.len())
         .map(|i| {
             let c = controller_color(kind(runs[i]));
-            let before = runs[..i].iter().filter(|q| kind(q) == kind(runs[i])).count();
+            let before = runs[..i]
+                .iter()
+                .filter(|q| kind(q) == kind(runs[i]))
+                .count();
             if before % 2 == 1 {
                 darker(c)
             } else {

@@ -86,6 +86,34 @@ enum Command {
         #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
         log_format: LogFormat,
     },
+    /// Re-plot saved logs: one panel per signal, the runs overlaid in their controllers' colours.
+    ///
+    /// Reads gantry's logs (CSV; columns and units in docs/LOGS.md, current or legacy names);
+    /// the controller, and so the colour, comes from the file name (paper-s1-arscr.csv, or the
+    /// folder of a log.csv). Writes one figure, .svg or .png by the extension of --out
+    /// [default: out/plot.png], replacing that file whole. Exit code 2 on a missing or bad log,
+    /// an unknown signal or an empty time window (nothing is written).
+    Plot {
+        /// The logs.
+        #[arg(required = true)]
+        logs: Vec<PathBuf>,
+        /// Signals to plot, comma-separated column names with or without unit suffix
+        /// [default: e_s,e_x,u1,u2].
+        #[arg(long, value_name = "LIST")]
+        signals: Option<String>,
+        /// Start of the time window, s [default: the first sample].
+        #[arg(long, value_name = "T0", allow_negative_numbers = true)]
+        from: Option<f64>,
+        /// End of the time window, s [default: the last sample].
+        #[arg(long, value_name = "T1", allow_negative_numbers = true)]
+        to: Option<f64>,
+        /// The figure file, .svg or .png [default: out/plot.png].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// No closing line.
+        #[arg(long, short = 'q')]
+        quiet: bool,
+    },
     /// Run several scenario files side by side: the comparison table, overlays and report.
     ///
     /// What `gantry paper` writes for the paper's runs, for any scenarios: the comparison table
@@ -389,6 +417,21 @@ fn main() -> ExitCode {
                 log_format,
             },
         ),
+        Command::Plot {
+            logs,
+            signals,
+            from,
+            to,
+            out,
+            quiet,
+        } => gantry_cli::plotlogs::plot_cmd(&gantry_cli::plotlogs::PlotArgs {
+            logs,
+            signals,
+            from_s: from,
+            to_s: to,
+            out,
+            quiet,
+        }),
         Command::Compare {
             scenarios,
             out,

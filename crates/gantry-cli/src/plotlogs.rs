@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 
 use plotters::style::RGBColor;
 
+use gantry_sim::{read_log, LogReadError, LogTable};
+
 use crate::diag::{CliError, Diagnostic};
 use crate::figures;
 use crate::plot::{decimate_minmax, Dash, Figure, Panel, Series};
@@ -26,20 +28,6 @@ const OTHERS: [RGBColor; 4] = [
     RGBColor(227, 119, 194),
 ];
 
-/// A read log as the plot sees it: where it came from and its named columns with units (the
-/// fields of `gantry_sim::logfile::LogTable`).
-#[derive(Clone, Copy, Debug)]
-pub struct LogView<'a> {
-    /// The file it was read from.
-    pub source: &'a Path,
-    /// Column names as in the file.
-    pub names: &'a [String],
-    /// Unit of each column (empty when the file has none).
-    pub units: &'a [String],
-    /// The columns, SI.
-    pub columns: &'a [Vec<f64>],
-}
-
 /// A signal resolved in one log: its display quantity, unit and values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Signal<'a> {
@@ -51,39 +39,22 @@ pub struct Signal<'a> {
     pub values: &'a [f64],
 }
 
-impl<'a> LogView<'a> {
-    /// The column `name` accepts the current (`e_s_m`) and the legacy (`e_s`) name of every
-    /// column of `docs/LOGS.md`, and any other column by its exact name.
-    pub fn signal(&self, name: &str) -> Option<Signal<'a>> {
-        let known = gantry_sim::column_index(name).map(|j| &gantry_sim::log::COLUMNS[j]);
-        let candidates: Vec<&str> = match known {
-            Some(c) => vec![c.name, c.legacy],
-            None => vec![name],
-        };
-        let i = self
-            .names
-            .iter()
-            .position(|n| candidates.contains(&n.as_str()))?;
-        let values = self.columns.get(i)?.as_slice();
-        let file_unit = self.units.get(i).map(|u| u.trim()).unwrap_or("");
-        let (quantity, unit) = match known {
-            Some(c) => (
-                c.legacy.to_string(),
-                if file_unit.is_empty() {
-                    c.unit
-                } else {
-                    file_unit
-                }
-                .to_string(),
-            ),
-            None => (name.to_string(), file_unit.to_string()),
-        };
-        Some(Signal {
-            quantity,
-            unit,
-            values,
-        })
-    }
+/// The column `name` of `log`, by its current (`e_s_m`) or legacy (`e_s`) name
+/// ([`LogTable::column`]), with the quantity named as in the legacy column (`e_s`).
+pub fn signal<'a>(log: &'a LogTable, name: &str) -> Option<Signal<'a>> {
+    let j = log.index(name)?;
+    let values = log.columns.get(j)?.as_slice();
+    let found = log.names.get(j).map_or(name, String::as_str);
+    let known = gantry_sim::column_index(found).map(|i| &gantry_sim::log::COLUMNS[i]);
+    let file_unit = log.units.get(j).map_or("", |u| u.trim());
+    // One of gantry's columns has the unit of docs/LOGS.md (a legacy name's suffix can
+    // mislead: `e_s` is metres, not seconds); any other column the file's.
+    let unit = known.map_or(file_unit, |c| c.unit);
+    Some(Signal {
+        quantity: known.map_or(found, |c| c.legacy).to_string(),
+        unit: unit.to_string(),
+        values,
+    })
 }
 
 /// The controller of a log from its file name: the last `-`/`.`-separated word of the stem
@@ -153,7 +124,7 @@ fn bad(file: &Path, msg: String) -> CliError {
 /// series in its controller's colour (a second run of the same controller dashed). Bad input —
 /// a log without `t_s`, an unknown signal, a window with no samples — is an error naming the
 /// file and the value.
-pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figure, CliError> {
+pub fn figure(logs: &[LogTable], sel: &Selection, name: &str) -> Result<Figure, CliError> {
     if let (Some(a), Some(b)) = (sel.from_s, sel.to_s) {
         if a >= b {
             return Err(CliError::BadOption(format!(
@@ -172,11 +143,10 @@ pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figur
     let mut spans = Vec::with_capacity(logs.len());
     let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for l in logs {
-        let t = l
-            .signal("t_s")
+        let t = signal(l, "t_s")
             .ok_or_else(|| {
                 bad(
-                    l.source,
+                    &l.source,
                     "no time column t_s (or t): not a gantry log".into(),
                 )
             })?
@@ -184,14 +154,14 @@ pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figur
         let first = t.iter().copied().find(|v| v.is_finite());
         let last = t.iter().rev().copied().find(|v| v.is_finite());
         let (Some(first), Some(last)) = (first, last) else {
-            return Err(bad(l.source, "the log has no samples".into()));
+            return Err(bad(&l.source, "the log has no samples".into()));
         };
         let (a, b) = (sel.from_s.unwrap_or(first), sel.to_s.unwrap_or(last));
         let i0 = t.partition_point(|&v| v < a);
         let i1 = t.partition_point(|&v| v <= b);
         if i0 >= i1 {
             return Err(bad(
-                l.source,
+                &l.source,
                 format!(
                     "no samples in the window [{a}, {b}] s (the log spans [{first}, {last}] s)"
                 ),
@@ -206,7 +176,7 @@ pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figur
     }
     let kinds: Vec<Option<ControllerKind>> = logs
         .iter()
-        .map(|l| controller_from_name(l.source))
+        .map(|l| controller_from_name(&l.source))
         .collect();
     let styles: Vec<(RGBColor, Dash)> = (0..logs.len())
         .map(|i| {
@@ -228,9 +198,9 @@ pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figur
     for s in &sel.signals {
         let mut panel: Option<Panel> = None;
         for ((l, (t, i0, i1)), (color, dash)) in logs.iter().zip(&spans).zip(&styles) {
-            let sig = l.signal(s).ok_or_else(|| {
+            let sig = signal(l, s).ok_or_else(|| {
                 bad(
-                    l.source,
+                    &l.source,
                     format!(
                         "no signal {s:?} (columns: {}; names of docs/LOGS.md, with or without \
                          the unit suffix)",
@@ -255,7 +225,7 @@ pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figur
             let n = sig.values.len().min(t.len());
             let (a, b) = ((*i0).min(n), (*i1).min(n));
             let pts = decimate_minmax(&t[a..b], &sig.values[a..b], BUCKETS);
-            let label = run_label(l.source);
+            let label = run_label(&l.source);
             let series = match dash {
                 Dash::Solid => Series::line(label, *color, pts).with_width(2),
                 Dash::Dashed => Series::dashed(label, *color, pts),
@@ -267,10 +237,79 @@ pub fn figure(logs: &[LogView<'_>], sel: &Selection, name: &str) -> Result<Figur
         }
     }
     let title = match logs {
-        [one] => run_label(one.source),
+        [one] => run_label(&one.source),
         _ => format!("{} logs overlaid", logs.len()),
     };
     Ok(Figure::new(name, title, panels, 1, (1000, 300)))
+}
+
+/// Options of `gantry plot`.
+#[derive(Clone, Debug)]
+pub struct PlotArgs {
+    /// The logs (CSV, or Parquet when built with it).
+    pub logs: Vec<PathBuf>,
+    /// `--signals`, comma-separated [`DEFAULT_SIGNALS`] when `None`.
+    pub signals: Option<String>,
+    /// `--from`, s.
+    pub from_s: Option<f64>,
+    /// `--to`, s.
+    pub to_s: Option<f64>,
+    /// `--out FILE` (`.svg` or `.png`), [`DEFAULT_OUT`] when `None`.
+    pub out: Option<PathBuf>,
+    /// No closing line.
+    pub quiet: bool,
+}
+
+fn read_error(e: LogReadError) -> CliError {
+    let mut at = String::new();
+    if let Some(r) = e.row {
+        at.push_str(&format!("line {r}: "));
+    }
+    if let Some(c) = &e.column {
+        at.push_str(&format!("column `{c}`: "));
+    }
+    let mut d = Diagnostic::file_level(&e.file.display().to_string(), format!("{at}{}", e.reason));
+    d.field = e.column;
+    CliError::from(d)
+}
+
+/// `gantry plot`: reads every log (through `gantry_sim::read_log`), draws the figure and
+/// writes it to one file, whole or not at all; bad input writes nothing (exit code 2).
+pub fn plot_cmd(args: &PlotArgs) -> Result<(), CliError> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_OUT));
+    let format = out_format(&out)?;
+    let sel = Selection {
+        signals: parse_signals(args.signals.as_deref().unwrap_or(DEFAULT_SIGNALS))?,
+        from_s: args.from_s,
+        to_s: args.to_s,
+    };
+    let logs = args
+        .logs
+        .iter()
+        .map(|p| read_log(p).map_err(read_error))
+        .collect::<Result<Vec<_>, _>>()?;
+    let stem = out
+        .file_stem()
+        .map_or("plot".to_string(), |s| s.to_string_lossy().into_owned());
+    let fig = figure(&logs, &sel, &stem)?;
+    let bytes = match format {
+        OutFormat::Svg => fig.to_svg().map(String::into_bytes),
+        OutFormat::Png => fig.to_png(),
+    }
+    .map_err(CliError::Output)?;
+    write_atomic(&out, &bytes).map_err(CliError::Output)?;
+    if !args.quiet {
+        crate::say::say(&format!(
+            "Wrote {} ({} signal(s) of {} log(s))",
+            crate::paper::absolute(&out).display(),
+            sel.signals.len(),
+            logs.len()
+        ))?;
+    }
+    Ok(())
 }
 
 /// The output format, from the file's extension (`.svg` or `.png`).
@@ -326,34 +365,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 mod tests {
     use super::*;
 
-    struct Owned {
-        source: PathBuf,
-        names: Vec<String>,
-        units: Vec<String>,
-        columns: Vec<Vec<f64>>,
-    }
-
-    impl Owned {
-        fn view(&self) -> LogView<'_> {
-            LogView {
-                source: &self.source,
-                names: &self.names,
-                units: &self.units,
-                columns: &self.columns,
-            }
-        }
-    }
-
-    fn log(path: &str, legacy: bool, t1: f64) -> Owned {
+    fn log(path: &str, legacy: bool, t1: f64) -> LogTable {
         let t: Vec<f64> = (0..=1000).map(|i| i as f64 * t1 / 1000.0).collect();
         let es: Vec<f64> = t.iter().map(|s| 3e-6 * s.sin()).collect();
         let u1: Vec<f64> = t.iter().map(|s| 100.0 * s.cos()).collect();
         let (names, units) = if legacy {
-            (vec!["t", "e_s", "u1"], vec!["", "", ""])
+            // As the reader infers them from the suffix: `e_s` reads as seconds.
+            (vec!["t", "e_s", "u1"], vec!["", "s", ""])
         } else {
             (vec!["t_s", "e_s_m", "u1_n"], vec!["s", "m", "N"])
         };
-        Owned {
+        LogTable {
             source: PathBuf::from(path),
             names: names.into_iter().map(String::from).collect(),
             units: units.into_iter().map(String::from).collect(),
@@ -390,14 +412,13 @@ mod tests {
     #[test]
     fn signals_resolve_by_current_and_legacy_names() {
         for legacy in [false, true] {
-            let o = log("s1-pd.csv", legacy, 1.0);
-            let v = o.view();
+            let v = log("s1-pd.csv", legacy, 1.0);
             for name in ["e_s", "e_s_m"] {
-                let s = v.signal(name).unwrap();
+                let s = signal(&v, name).unwrap();
                 assert_eq!((s.quantity.as_str(), s.unit.as_str()), ("e_s", "m"));
             }
-            assert_eq!(v.signal("u1").unwrap().unit, "N");
-            assert!(v.signal("e_x").is_none());
+            assert_eq!(signal(&v, "u1").unwrap().unit, "N");
+            assert!(signal(&v, "e_x").is_none());
         }
     }
 
@@ -406,7 +427,7 @@ mod tests {
         let a = log("logs/paper-s1-pd.csv", false, 2.0);
         let b = log("logs/paper-s1-arscr.csv", true, 2.0);
         let c = log("logs/tuned-s1-pd.csv", false, 2.0);
-        let views = [a.view(), b.view(), c.view()];
+        let views = [a, b, c];
         let f = figure(&views, &sel("e_s, u1", Some(0.5), Some(1.5)), "p").unwrap();
         assert_eq!(f.panels.len(), 2);
         let p = &f.panels[0];
@@ -436,8 +457,7 @@ mod tests {
 
     #[test]
     fn bad_selections_are_named() {
-        let a = log("logs/paper-s1-pd.csv", false, 2.0);
-        let v = [a.view()];
+        let v = [log("logs/paper-s1-pd.csv", false, 2.0)];
         let msg = |e: CliError| (e.exit_code(), e.to_string());
         let (code, m) = msg(figure(&v, &sel("e_q", None, None), "p").unwrap_err());
         assert_eq!(code, 2);

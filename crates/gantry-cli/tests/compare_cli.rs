@@ -76,7 +76,10 @@ fn compare_writes_table_overlays_and_report() {
     }
     // Two runs of one controller: one colour family, told apart by the scenario name.
     let svg = fs::read_to_string(out.join("figures/compare_s1.svg")).unwrap();
-    assert!(svg.contains("PD · paper-s1-pd-2"), "legend names the second PD run");
+    assert!(
+        svg.contains("PD · paper-s1-pd-2"),
+        "legend names the second PD run"
+    );
     assert!(svg.matches("PD · paper-s1-pd").count() > svg.matches("PD · paper-s1-pd-2").count());
     // The same scenario twice gives the same curves, and the figure says so.
     assert!(svg.contains("coincides with"));
@@ -91,8 +94,14 @@ fn compare_bad_input_writes_nothing() {
     let bad = tmp.path().join("bad.toml");
     fs::write(&bad, "duration_s = -1\n").unwrap();
     for args in [
-        vec![repo("scenarios/paper/s1-pd.toml"), "missing.toml".to_string()],
-        vec![repo("scenarios/paper/s1-pd.toml"), bad.display().to_string()],
+        vec![
+            repo("scenarios/paper/s1-pd.toml"),
+            "missing.toml".to_string(),
+        ],
+        vec![
+            repo("scenarios/paper/s1-pd.toml"),
+            bad.display().to_string(),
+        ],
     ] {
         let mut a = vec!["compare".to_string()];
         a.extend(args);
