@@ -369,11 +369,15 @@ fn coincide(a: &[(f64, f64)], b: &[(f64, f64)]) -> bool {
 }
 
 /// A labelled curve: `(label, colour, points)`.
-type Curve = (String, RGBColor, Vec<(f64, f64)>);
+pub(crate) type Curve = (String, RGBColor, Vec<(f64, f64)>);
 
 /// Adds `(label, colour, points)` curves to `p`; one that coincides with an earlier curve is
 /// drawn dashed on top and says so in its label. Returns the coincidences, for a note.
-fn add_distinct(mut p: Panel, curves: Vec<Curve>, width: u32) -> (Panel, Vec<(String, String)>) {
+pub(crate) fn add_distinct(
+    mut p: Panel,
+    curves: Vec<Curve>,
+    width: u32,
+) -> (Panel, Vec<(String, String)>) {
     let mut same = Vec::new();
     let mut drawn: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for (label, color, points) in curves {

@@ -11,7 +11,7 @@ use gantry_sim::{read_log, LogReadError, LogTable};
 
 use crate::diag::{CliError, Diagnostic};
 use crate::figures;
-use crate::plot::{decimate_minmax, Dash, Figure, Panel, Series};
+use crate::plot::{decimate_minmax, Dash, Figure, Panel};
 use crate::scenario::ControllerKind;
 
 /// The signals plotted when `--signals` is not given.
@@ -194,10 +194,13 @@ pub fn figure(logs: &[LogTable], sel: &Selection, name: &str) -> Result<Figure, 
             }
         })
         .collect();
+    let width = if logs.len() > 2 { 1 } else { 2 };
     let mut panels = Vec::with_capacity(sel.signals.len());
+    let mut notes: Vec<String> = Vec::new();
     for s in &sel.signals {
         let mut panel: Option<Panel> = None;
-        for ((l, (t, i0, i1)), (color, dash)) in logs.iter().zip(&spans).zip(&styles) {
+        let mut curves = Vec::with_capacity(logs.len());
+        for (l, (t, i0, i1)) in logs.iter().zip(&spans) {
             let sig = signal(l, s).ok_or_else(|| {
                 bad(
                     &l.source,
@@ -208,7 +211,7 @@ pub fn figure(logs: &[LogTable], sel: &Selection, name: &str) -> Result<Figure, 
                     ),
                 )
             })?;
-            let p = panel.get_or_insert_with(|| {
+            panel.get_or_insert_with(|| {
                 let length = sig.unit == "m";
                 let y = if length || sig.unit.is_empty() {
                     sig.quantity.clone()
@@ -225,22 +228,41 @@ pub fn figure(logs: &[LogTable], sel: &Selection, name: &str) -> Result<Figure, 
             let n = sig.values.len().min(t.len());
             let (a, b) = ((*i0).min(n), (*i1).min(n));
             let pts = decimate_minmax(&t[a..b], &sig.values[a..b], BUCKETS);
-            let label = run_label(&l.source);
-            let series = match dash {
-                Dash::Solid => Series::line(label, *color, pts).with_width(2),
-                Dash::Dashed => Series::dashed(label, *color, pts),
-            };
-            p.series.push(series);
+            curves.push((run_label(&l.source), pts));
         }
-        if let Some(p) = panel {
-            panels.push(p);
+        let Some(p) = panel else { continue };
+        let quantity = p.title.clone();
+        let colored: Vec<figures::Curve> = curves
+            .into_iter()
+            .zip(&styles)
+            .map(|((l, pts), (c, _))| (l, *c, pts))
+            .collect();
+        // A curve hidden under another is dashed and named (PD's e_x under CCC's).
+        let (mut p, same) = figures::add_distinct(p, colored, width);
+        for (series, (_, dash)) in p.series.iter_mut().zip(&styles) {
+            if *dash == Dash::Dashed {
+                series.dash = Dash::Dashed;
+            }
         }
+        for (a, b) in same {
+            notes.push(format!(
+                "{a}'s {quantity} coincides with {b}'s (within 2 % of the peak): drawn dashed."
+            ));
+        }
+        panels.push(p);
     }
     let title = match logs {
         [one] => run_label(&one.source),
         _ => format!("{} logs overlaid", logs.len()),
     };
-    Ok(Figure::new(name, title, panels, 1, (1000, 300)))
+    let mut f = Figure::new(name, title, panels, 1, (1000, 300));
+    if styles.iter().any(|(_, d)| *d == Dash::Dashed) {
+        f = f.note("A second log of one controller is drawn dashed in the same colour.");
+    }
+    for n in notes {
+        f = f.note(n);
+    }
+    Ok(f)
 }
 
 /// Options of `gantry plot`.
@@ -449,6 +471,14 @@ mod tests {
         let (svg, lay) = f.to_svg_with_layout().unwrap();
         assert_eq!(lay[0].y_label, "e_s (µm)");
         assert!(svg.contains("paper-s1-arscr"));
+        // c repeats a's curves: dashed, and named in a note.
+        assert!(
+            f.notes
+                .iter()
+                .any(|n| n.contains("tuned-s1-pd's e_s coincides with paper-s1-pd's")),
+            "{:?}",
+            f.notes
+        );
         // The whole run when no window is given.
         let f = figure(&views[..1], &sel("e_s", None, None), "p").unwrap();
         assert_eq!(f.panels[0].x_range, Some((0.0, 2.0)));

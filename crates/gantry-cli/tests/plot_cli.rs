@@ -58,9 +58,15 @@ fn plot_overlays_logs_in_controller_colours() {
     let s = fs::read_to_string(&svg).unwrap();
     assert!(s.contains("paper-s1-pd") && s.contains("paper-s1-arscr"));
     // PD blue and ARSCR red, as in every other figure; the window is the x axis.
-    assert!(s.contains("#1F77B4") && s.contains("#D62728"), "controller colours");
+    assert!(
+        s.contains("#1F77B4") && s.contains("#D62728"),
+        "controller colours"
+    );
     assert!(s.contains("e_s (µm)") && s.contains("u1 (N)"));
-    assert!(s.contains(">\n0.4\n<") || s.contains(">0.4<"), "axis ends at --to");
+    assert!(
+        s.contains(">\n0.4\n<") || s.contains(">0.4<"),
+        "axis ends at --to"
+    );
     // PNG by the extension.
     let png = tmp.path().join("e.png");
     let o = run(&["plot", &pd, "--out", png.to_str().unwrap(), "--quiet"]);
