@@ -112,3 +112,30 @@ fn plot_bad_input_writes_nothing() {
     assert!(err.contains("junk.csv"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn plot_and_compare_are_in_the_help() {
+    let h = text(&run(&["--help"]).stdout);
+    assert!(h.contains("plot") && h.contains("compare"), "{h}");
+    let p = text(&run(&["plot", "--help"]).stdout);
+    for w in [
+        "--signals",
+        "--from",
+        "--to",
+        "--out",
+        "out/plot.png",
+        "docs/LOGS.md",
+    ] {
+        assert!(p.contains(w), "{w} missing in plot --help:\n{p}");
+    }
+    let c = text(&run(&["compare", "--help"]).stdout);
+    for w in [
+        "SCENARIOS",
+        "--out",
+        "out/compare",
+        "--duration",
+        "report.html",
+    ] {
+        assert!(c.contains(w), "{w} missing in compare --help:\n{c}");
+    }
+}
