@@ -40,8 +40,18 @@ use crate::{fnv1a, Engine, Located};
 /// Most runs one sweep may have (grid × draws × bases × controllers).
 pub const MAX_RUNS: usize = 10_000_000;
 
-/// Controller kinds a sweep may list, as written in a scenario's `controller.kind`.
-pub const CONTROLLER_KINDS: [&str; 6] = ["pd", "ccc", "master_slave", "rscr", "arscr", "open_loop"];
+/// Controller kinds a sweep may list, as written in a scenario's `controller.kind` (`lqg`: the
+/// sixth law, not from the paper). An estimator in front of a controller is set through the
+/// scenario path like any field: `[grid] "estimator.kind" = ["kalman", "disturbance"]`.
+pub const CONTROLLER_KINDS: [&str; 7] = [
+    "pd",
+    "ccc",
+    "master_slave",
+    "rscr",
+    "arscr",
+    "lqg",
+    "open_loop",
+];
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
