@@ -22,9 +22,10 @@
 //! configure time in the core ([`crate::linalg::dare`], bounded doubling, no allocation), so the
 //! C/embedded front ends can re-tune on the target; `update()` is a few 3×3 products.
 
-use nalgebra::{Matrix3, SMatrix, Vector2, Vector3};
+use nalgebra::{Matrix3, Matrix4, RowVector4, SMatrix, SVector, Vector2, Vector3, Vector4};
 
 use super::guard::{GuardParams, MeasurementGuard};
+use super::margins::{loop_margins, LoopMargins};
 use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
 use crate::design::{mass_matrix, motor_forces_from_v, p_inv, v_from_motor_forces, Xi};
 use crate::error::ParamError;
@@ -175,6 +176,95 @@ fn regulator(
     })
 }
 
+/// Most extra samples of delay [`Lqg::mode_open_loop`] can put between controller and plant
+/// (beyond the one the design knows of).
+pub const MAX_EXTRA_DELAY: usize = 2;
+
+/// States of [`ModeOpenLoop`]: plant 4, delay line 1 + [`MAX_EXTRA_DELAY`], controller 6.
+pub const OPEN_LOOP_STATES: usize = 13;
+
+/// The plant side of one mode's loop, sampled: `s⁺ = Φ·s + Γ·f`, `y = C·s`, with up to four
+/// states (a rigid mode uses two; a mode with one flexible coordinate, four), `f` the mode
+/// force (N or N·m) and `y` what the encoders see of the mode (m or rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModePlant {
+    /// Transition `Φ`.
+    pub phi: Matrix4<f64>,
+    /// Input `Γ`.
+    pub gamma: Vector4<f64>,
+    /// Output `C`.
+    pub c: RowVector4<f64>,
+}
+
+impl ModePlant {
+    /// The rigid mode `J·ÿ + b·ẏ + k·y = f` (exact ZOH; states `(y, ẏ, 0, 0)`, the last two
+    /// unused).
+    pub fn rigid(mp: &ModeParams, ts_s: f64) -> Result<Self, ParamError> {
+        let (phi3, gamma3) = mode_model(mp, ts_s)?;
+        let mut phi = Matrix4::zeros();
+        phi.fixed_view_mut::<2, 2>(0, 0)
+            .copy_from(&phi3.fixed_view::<2, 2>(0, 0));
+        Ok(Self {
+            phi,
+            gamma: Vector4::new(gamma3[0], gamma3[1], 0.0, 0.0),
+            c: RowVector4::new(1.0, 0.0, 0.0, 0.0),
+        })
+    }
+
+    /// A continuous model `ṡ = A·s + B·f`, `y = C·s`, sampled with a ZOH over `ts_s` (e.g. a
+    /// rigid mode coupled to one beam mode: `s = (y, ẏ, η, η̇)`).
+    pub fn from_continuous(
+        a: &Matrix4<f64>,
+        b: &Vector4<f64>,
+        c: &RowVector4<f64>,
+        ts_s: f64,
+    ) -> Result<Self, ParamError> {
+        positive("ts_s", ts_s)?;
+        let (phi, gamma) = linalg::zoh::<4, 1, 5>(a, b, ts_s)
+            .map_err(|e| ParamError::new("ts_s", ts_s, e.reason()))?;
+        Ok(Self {
+            phi,
+            gamma: gamma.column(0).into_owned(),
+            c: *c,
+        })
+    }
+}
+
+/// One mode's loop broken at the plant input (module `margins`): `x⁺ = A·x + b·w`, controller
+/// output `u = c_u·x`, states scaled to counts and to the force that moves one count per sample.
+/// The loop transfer in the negative-feedback convention is `L = −c_u·(zI − A)⁻¹·b`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeOpenLoop {
+    /// Transition on (plant 4, delay line 3, estimate `x̂_{k−1}` 3, `u_{k−1}`, `u_{k−2}`,
+    /// `v_fb,k−1`).
+    pub a: SMatrix<f64, OPEN_LOOP_STATES, OPEN_LOOP_STATES>,
+    /// Input: the force `w` put into the plant's delay line.
+    pub b: SVector<f64, OPEN_LOOP_STATES>,
+    /// Output: the controller's command `u` (`w = u` closes the loop).
+    pub c_u: SMatrix<f64, 1, OPEN_LOOP_STATES>,
+    /// Sample period, s.
+    pub ts_s: f64,
+}
+
+impl ModeOpenLoop {
+    /// The closed loop `A + b·c_u` scaled by the plant gain `g` (`w = g·u`).
+    pub fn closed_loop(&self, g: f64) -> SMatrix<f64, OPEN_LOOP_STATES, OPEN_LOOP_STATES> {
+        self.a + self.b * self.c_u * g
+    }
+
+    /// Whether the loop with plant gain `g` is Schur-stable ([`linalg::is_schur_stable`]).
+    pub fn is_stable(&self, g: f64) -> bool {
+        linalg::is_schur_stable(&self.closed_loop(g))
+    }
+
+    /// The gain, phase and delay margins of the loop ([`loop_margins`]). Meaningful when the
+    /// loop is stable at `g = 1`.
+    pub fn margins(&self) -> Result<LoopMargins, ParamError> {
+        loop_margins(&self.a, &self.b, &(-self.c_u), 0.0, self.ts_s)
+            .map_err(|e| ParamError::new("margins", self.ts_s, e.reason()))
+    }
+}
+
 /// The LQG controller (module docs). Not from the paper.
 #[derive(Clone, Copy, Debug)]
 pub struct Lqg {
@@ -305,6 +395,111 @@ impl Lqg {
             }
         }
         Ok(cl)
+    }
+
+    /// Mode `j`'s loop (0: `x`, 1: `θ`) broken at the plant input, with `plant` in place of
+    /// the design's mode and `extra_delay` samples of delay (at most [`MAX_EXTRA_DELAY`]) the
+    /// design does not know of: plant, delay line, the estimator, the regulator, the `−d̂`
+    /// cancellation and the controller's own memory of its commands, without saturation,
+    /// friction or feedforward (they do not enter a linear mode's error dynamics).
+    pub fn mode_open_loop(
+        &self,
+        j: usize,
+        plant: &ModePlant,
+        extra_delay: usize,
+    ) -> Result<ModeOpenLoop, ParamError> {
+        const N: usize = OPEN_LOOP_STATES;
+        if extra_delay > MAX_EXTRA_DELAY {
+            return Err(ParamError::new(
+                "extra_delay",
+                extra_delay as f64,
+                "at most MAX_EXTRA_DELAY (2) samples",
+            ));
+        }
+        let j = j.min(1);
+        let Some(obs) = self.est.mode_observers() else {
+            return Err(ParamError::new(
+                "mode",
+                j as f64,
+                "no model-based estimator",
+            ));
+        };
+        let (phi, gamma) = obs[j].model();
+        let m = obs[j].gain();
+        let k = self.reg[j].k;
+        let delay = self.p.delay;
+        let total_delay = usize::from(delay) + extra_delay;
+        let modes = design_modes(&self.p.design, self.p.h_design_m);
+        let q = if j == 0 {
+            self.p.resolution_m
+        } else {
+            self.p.resolution_m / self.p.design.lb_m
+        };
+        let ts = self.p.ts_s;
+        let f = modes[j].inertia * q / (ts * ts);
+        let units = [q, q / ts, q, q / ts, f, f, f, q, q / ts, f, f, f, f];
+        // x = (s[4], line[3], x̂[3], u1, u2, fb); returns (x⁺, u).
+        let step = |x: &[f64; N], w: f64| -> ([f64; N], f64) {
+            let s = Vector4::new(x[0], x[1], x[2], x[3]);
+            let line = [x[4], x[5], x[6]];
+            let xh_prev = Vector3::new(x[7], x[8], x[9]);
+            let (u1, u2, fb_prev) = (x[10], x[11], x[12]);
+            // Controller at t_k: it measures y_k and feeds its estimator the force it believes
+            // acted over the last interval (its own command of one or two samples ago).
+            let y = (plant.c * s)[(0, 0)];
+            let applied = if delay { u2 } else { u1 };
+            let pred = phi * xh_prev + gamma * applied;
+            let xh = pred + m * (y - pred[0]);
+            let fb = -(k * Vector3::new(xh[0], xh[1], fb_prev))[(0, 0)];
+            let u = fb - xh[2];
+            // Plant over [t_k, t_k+1): the broken input w, `total_delay` samples late.
+            let force = if total_delay == 0 {
+                w
+            } else {
+                line[total_delay - 1]
+            };
+            let s_next = plant.phi * s + plant.gamma * force;
+            (
+                [
+                    s_next[0], s_next[1], s_next[2], s_next[3], w, line[0], line[1], xh[0], xh[1],
+                    xh[2], u, u1, fb,
+                ],
+                u,
+            )
+        };
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        let mut c_u = SMatrix::<f64, 1, N>::zeros();
+        for col in 0..N {
+            let mut e = [0.0; N];
+            e[col] = units[col];
+            let (next, u) = step(&e, 0.0);
+            for r in 0..N {
+                a[(r, col)] = next[r] / units[r];
+            }
+            c_u[(0, col)] = u / f;
+        }
+        let (next, _) = step(&[0.0; N], f);
+        let b = SVector::<f64, N>::from_fn(|r, _| next[r] / units[r]);
+        if !(a.iter().chain(b.iter()).chain(c_u.iter()).all(|v| v.is_finite())) {
+            return Err(ParamError::new(
+                "mode",
+                j as f64,
+                "open loop has non-finite entries",
+            ));
+        }
+        Ok(ModeOpenLoop { a, b, c_u, ts_s: ts })
+    }
+
+    /// The guaranteed margins of the design: per mode (`x`, `θ`), the gain, phase and delay
+    /// margins of the loop broken at the plant input, on the design model's rigid mode with the
+    /// delay the design knows of ([`Self::mode_open_loop`], [`ModeOpenLoop::margins`]).
+    pub fn margins(&self) -> Result<[LoopMargins; 2], ParamError> {
+        let modes = design_modes(&self.p.design, self.p.h_design_m);
+        let one = |j: usize| -> Result<LoopMargins, ParamError> {
+            let plant = ModePlant::rigid(&modes[j], self.p.ts_s)?;
+            self.mode_open_loop(j, &plant, 0)?.margins()
+        };
+        Ok([one(0)?, one(1)?])
     }
 
     /// Checks that the linear closed loop of both modes stays Schur-stable for every corner of

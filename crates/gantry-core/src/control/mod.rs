@@ -9,6 +9,7 @@ pub mod arscr;
 pub mod ccc;
 pub mod guard;
 pub mod lqg;
+pub mod margins;
 pub mod master_slave;
 pub mod observed;
 pub mod pd;
