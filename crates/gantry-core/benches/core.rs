@@ -1,5 +1,5 @@
-//! Cost of one `update()` of each controller (criterion). Run with
-//! `cargo bench -p gantry-core --bench core`.
+//! Cost of one `update()` of each controller and of one `Estimator::step` of each estimator
+//! (criterion). Run with `cargo bench -p gantry-core --bench core`.
 //!
 //! Each iteration feeds a plausible, changing measurement on the S1 reference (so the guard,
 //! the regressor and the adaptation do their real work) and advances the sample index.
@@ -98,5 +98,55 @@ fn controllers(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, controllers);
+/// One `Estimator::step` per iteration on the positions of [`inputs`] and a plausible applied
+/// force, every estimator kind (`step/<kind>`).
+fn estimators(c: &mut Criterion) {
+    let data: Vec<([f64; 2], [f64; 2])> = inputs()
+        .iter()
+        .map(|(t, m, _)| {
+            let f = 150.0 * libm::sin(3.0 * t) + 20.0 * libm::sin(91.0 * t);
+            (m.x_m, [f + 5.0, f - 5.0])
+        })
+        .collect();
+    for (name, kind) in [
+        ("difference", EstimatorKind::Difference),
+        ("low-pass", EstimatorKind::LowPass { cutoff_hz: 500.0 }),
+        (
+            "kalman",
+            EstimatorKind::Kalman {
+                force_noise_rms_n: 20.0,
+            },
+        ),
+        (
+            "kalman-disturbance",
+            EstimatorKind::KalmanDisturbance {
+                force_noise_rms_n: 20.0,
+                drift_n_per_sqrt_s: 2e4,
+            },
+        ),
+        (
+            "disturbance",
+            EstimatorKind::Disturbance { bandwidth_hz: 40.0 },
+        ),
+    ] {
+        let mut est = Estimator::new(
+            &PlantParams::paper(),
+            EstimatorParams {
+                kind,
+                ..EstimatorParams::default()
+            },
+        )
+        .unwrap();
+        let mut k = 0usize;
+        c.bench_function(&format!("step/{name}"), |b| {
+            b.iter(|| {
+                let (x, u) = &data[k & 4095];
+                k += 1;
+                black_box(est.step(black_box(*x), black_box(*u)))
+            })
+        });
+    }
+}
+
+criterion_group!(benches, controllers, estimators);
 criterion_main!(benches);

@@ -91,6 +91,11 @@ pub fn loop_response<const N: usize>(
     (l.re.is_finite() && l.im.is_finite()).then_some(l)
 }
 
+/// `|l|` (`Complex::norm` needs num-complex's std or libm feature).
+fn abs(l: Complex<f64>) -> f64 {
+    libm::hypot(l.re, l.im)
+}
+
 /// Solves `m·x = rhs` in place (Gaussian elimination with partial pivoting; `rhs` becomes
 /// `x`). `None` on a zero pivot.
 fn solve_in_place<const N: usize>(
@@ -178,7 +183,7 @@ pub fn loop_margins<const N: usize>(
         let u = 0.5 * (u0 + u1);
         Ok((u, l_at(u)?))
     };
-    let mag = |l: Complex<f64>| libm::log(l.norm());
+    let mag = |l: Complex<f64>| libm::log(abs(l));
     let im = |l: Complex<f64>| l.im;
     let mut m = LoopMargins {
         gain_up: f64::INFINITY,
@@ -194,7 +199,7 @@ pub fn loop_margins<const N: usize>(
         if l.re >= 0.0 {
             return;
         }
-        let g = 1.0 / l.norm();
+        let g = 1.0 / abs(l);
         if g > 1.0 && g < m.gain_up {
             m.gain_up = g;
             m.gain_up_hz = hz(u);
@@ -241,7 +246,7 @@ pub fn loop_margins<const N: usize>(
     // At Nyquist `L` is real: a negative value there is a phase crossover the sign test may
     // not bracket (Im → 0 from one side).
     let l_ny = l_at(0.0)?;
-    if l_ny.im.abs() <= 1e-12 * l_ny.norm() {
+    if l_ny.im.abs() <= 1e-12 * abs(l_ny) {
         phase_crossing(&mut m, 0.0, l_ny);
     }
     Ok(m)
