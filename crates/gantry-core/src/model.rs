@@ -125,7 +125,8 @@ pub fn beam_from_motor(lb_m: f64, x1: f64, x2: f64) -> [f64; 2] {
 /// The plant uses a width `w > 0` so the ODE right-hand side is Lipschitz for fixed-step RK4.
 #[inline]
 pub fn smooth_sign(v: f64, width: f64) -> f64 {
-    if width > 0.0 && width.is_finite() {
+    // `width` finite and > 0 (NaN fails both tests).
+    if width > 0.0 && width < f64::INFINITY {
         libm::tanh(v / width)
     } else if v > 0.0 {
         1.0

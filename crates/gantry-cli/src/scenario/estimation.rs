@@ -195,7 +195,7 @@ pub fn resolve_estimator(
 pub fn lqg_rows(p: &LqgParams) -> Vec<(String, String)> {
     let a2 = |v: [f64; 2]| format!("({}, {})", v[0], v[1]);
     let xi: Vec<String> = p.design.xi().iter().map(|x| x.to_string()).collect();
-    vec![
+    let mut rows: Vec<(String, String)> = vec![
         ("bandwidth (Hz)".into(), a2(p.bandwidth_hz)),
         (
             "force noise (N RMS)".into(),
@@ -209,7 +209,27 @@ pub fn lqg_rows(p: &LqgParams) -> Vec<(String, String)> {
         ("delay in model".into(), p.delay.to_string()),
         ("feedforward".into(), p.feedforward.to_string()),
         ("design ξ".into(), format!("({})", xi.join(", "))),
-    ]
+    ];
+    // The guaranteed margins of the design (linear mode loops, `Lqg::margins`).
+    match gantry_core::control::Lqg::new(*p, ForceLimits::default()).and_then(|c| c.margins()) {
+        Ok(m) => {
+            for (j, mode) in ["x", "θ"].iter().enumerate() {
+                rows.push((
+                    format!("margins, {mode} mode (linear, design model)"),
+                    format!(
+                        "gain ×[{:.3}, {:.3}], phase {:.1}° at {:.0} Hz, delay {:.3} ms",
+                        m[j].gain_down,
+                        m[j].gain_up,
+                        m[j].phase_deg,
+                        m[j].crossover_hz,
+                        m[j].delay_s * 1e3
+                    ),
+                ));
+            }
+        }
+        Err(e) => rows.push(("margins".into(), format!("not computed: {e}"))),
+    }
+    rows
 }
 
 /// `[estimator]` as report rows.
@@ -262,6 +282,16 @@ mod tests {
 
     fn load(src: &str) -> Result<super::super::Scenario, String> {
         load_str("t.toml", "t", src, Path::new("."), Overrides::default()).map_err(|e| e.message)
+    }
+
+    #[test]
+    fn the_lqg_report_rows_state_the_guaranteed_margins() {
+        let rows = lqg_rows(&LqgParams::bench());
+        for mode in ["x", "θ"] {
+            let name = format!("margins, {mode} mode (linear, design model)");
+            let (_, v) = rows.iter().find(|(n, _)| *n == name).expect("a margin row");
+            assert!(v.starts_with("gain ×[0.1") && v.contains("], phase "), "{v}");
+        }
     }
 
     #[test]

@@ -618,11 +618,9 @@ impl Controller for Arscr {
             let h = row_norm * self.xi_m_norm + p.delta_d[i];
             let cap = caps[i];
             let g_unc = h * h / (2.0 * p.epsilon_w);
-            g[i] = if g_unc.is_finite() {
-                g_unc.min(cap)
-            } else {
-                cap
-            };
+            // `f64::min` returns `cap` for a NaN or infinite `g_unc` (h·h ≥ 0): the same as
+            // testing finiteness first.
+            g[i] = g_unc.min(cap);
             eps_eff += if g[i] > 0.0 {
                 h * h / (4.0 * g[i])
             } else if h > 0.0 {

@@ -22,7 +22,7 @@
 //! configure time in the core ([`crate::linalg::dare`], bounded doubling, no allocation), so the
 //! C/embedded front ends can re-tune on the target; `update()` is a few 3×3 products.
 
-use nalgebra::{Matrix3, Matrix4, RowVector4, SMatrix, SVector, Vector2, Vector3, Vector4};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use super::guard::{GuardParams, MeasurementGuard};
 use super::margins::{loop_margins, LoopMargins};
@@ -180,47 +180,59 @@ fn regulator(
 /// (beyond the one the design knows of).
 pub const MAX_EXTRA_DELAY: usize = 2;
 
-/// States of [`ModeOpenLoop`]: plant 4, delay line 1 + [`MAX_EXTRA_DELAY`], controller 6.
-pub const OPEN_LOOP_STATES: usize = 13;
+/// States of a [`ModePlant`]: the rigid mode and up to two flexible coordinates.
+pub const PLANT_STATES: usize = 6;
 
-/// The plant side of one mode's loop, sampled: `s⁺ = Φ·s + Γ·f`, `y = C·s`, with up to four
-/// states (a rigid mode uses two; a mode with one flexible coordinate, four), `f` the mode
-/// force (N or N·m) and `y` what the encoders see of the mode (m or rad).
+/// States of [`ModeOpenLoop`]: plant [`PLANT_STATES`], delay line 1 + [`MAX_EXTRA_DELAY`],
+/// controller 6.
+pub const OPEN_LOOP_STATES: usize = PLANT_STATES + 1 + MAX_EXTRA_DELAY + 6;
+
+/// Transition of a [`ModePlant`].
+pub type PlantMatrix = SMatrix<f64, PLANT_STATES, PLANT_STATES>;
+/// Input of a [`ModePlant`].
+pub type PlantVector = SVector<f64, PLANT_STATES>;
+/// Output row of a [`ModePlant`].
+pub type PlantRow = SMatrix<f64, 1, PLANT_STATES>;
+
+/// The plant side of one mode's loop, sampled: `s⁺ = Φ·s + Γ·f`, `y = C·s`, with up to
+/// [`PLANT_STATES`] states (a rigid mode uses two, `(y, ẏ)`; each flexible coordinate adds
+/// `(η, η̇)`), `f` the mode force (N or N·m) and `y` what the encoders see of the mode (m or
+/// rad).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModePlant {
     /// Transition `Φ`.
-    pub phi: Matrix4<f64>,
+    pub phi: PlantMatrix,
     /// Input `Γ`.
-    pub gamma: Vector4<f64>,
+    pub gamma: PlantVector,
     /// Output `C`.
-    pub c: RowVector4<f64>,
+    pub c: PlantRow,
 }
 
 impl ModePlant {
-    /// The rigid mode `J·ÿ + b·ẏ + k·y = f` (exact ZOH; states `(y, ẏ, 0, 0)`, the last two
-    /// unused).
+    /// The rigid mode `J·ÿ + b·ẏ + k·y = f` (exact ZOH; states `(y, ẏ)`, the others unused).
     pub fn rigid(mp: &ModeParams, ts_s: f64) -> Result<Self, ParamError> {
         let (phi3, gamma3) = mode_model(mp, ts_s)?;
-        let mut phi = Matrix4::zeros();
+        let mut phi = PlantMatrix::zeros();
         phi.fixed_view_mut::<2, 2>(0, 0)
             .copy_from(&phi3.fixed_view::<2, 2>(0, 0));
-        Ok(Self {
-            phi,
-            gamma: Vector4::new(gamma3[0], gamma3[1], 0.0, 0.0),
-            c: RowVector4::new(1.0, 0.0, 0.0, 0.0),
-        })
+        let mut gamma = PlantVector::zeros();
+        gamma[0] = gamma3[0];
+        gamma[1] = gamma3[1];
+        let mut c = PlantRow::zeros();
+        c[0] = 1.0;
+        Ok(Self { phi, gamma, c })
     }
 
     /// A continuous model `ṡ = A·s + B·f`, `y = C·s`, sampled with a ZOH over `ts_s` (e.g. a
-    /// rigid mode coupled to one beam mode: `s = (y, ẏ, η, η̇)`).
+    /// rigid mode coupled to beam modes: `s = (y, ẏ, η₁, η̇₁, η₂, η̇₂)`).
     pub fn from_continuous(
-        a: &Matrix4<f64>,
-        b: &Vector4<f64>,
-        c: &RowVector4<f64>,
+        a: &PlantMatrix,
+        b: &PlantVector,
+        c: &PlantRow,
         ts_s: f64,
     ) -> Result<Self, ParamError> {
         positive("ts_s", ts_s)?;
-        let (phi, gamma) = linalg::zoh::<4, 1, 5>(a, b, ts_s)
+        let (phi, gamma) = linalg::zoh::<PLANT_STATES, 1, { PLANT_STATES + 1 }>(a, b, ts_s)
             .map_err(|e| ParamError::new("ts_s", ts_s, e.reason()))?;
         Ok(Self {
             phi,
@@ -235,7 +247,7 @@ impl ModePlant {
 /// The loop transfer in the negative-feedback convention is `L = −c_u·(zI − A)⁻¹·b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ModeOpenLoop {
-    /// Transition on (plant 4, delay line 3, estimate `x̂_{k−1}` 3, `u_{k−1}`, `u_{k−2}`,
+    /// Transition on (plant 6, delay line 3, estimate `x̂_{k−1}` 3, `u_{k−1}`, `u_{k−2}`,
     /// `v_fb,k−1`).
     pub a: SMatrix<f64, OPEN_LOOP_STATES, OPEN_LOOP_STATES>,
     /// Input: the force `w` put into the plant's delay line.
@@ -437,13 +449,30 @@ impl Lqg {
         };
         let ts = self.p.ts_s;
         let f = modes[j].inertia * q / (ts * ts);
-        let units = [q, q / ts, q, q / ts, f, f, f, q, q / ts, f, f, f, f];
-        // x = (s[4], line[3], x̂[3], u1, u2, fb); returns (x⁺, u).
+        const P: usize = PLANT_STATES;
+        let units = [
+            q,
+            q / ts,
+            q,
+            q / ts,
+            q,
+            q / ts,
+            f,
+            f,
+            f,
+            q,
+            q / ts,
+            f,
+            f,
+            f,
+            f,
+        ];
+        // x = (s[6], line[3], x̂[3], u1, u2, fb); returns (x⁺, u).
         let step = |x: &[f64; N], w: f64| -> ([f64; N], f64) {
-            let s = Vector4::new(x[0], x[1], x[2], x[3]);
-            let line = [x[4], x[5], x[6]];
-            let xh_prev = Vector3::new(x[7], x[8], x[9]);
-            let (u1, u2, fb_prev) = (x[10], x[11], x[12]);
+            let s = PlantVector::from_fn(|r, _| x[r]);
+            let line = [x[P], x[P + 1], x[P + 2]];
+            let xh_prev = Vector3::new(x[P + 3], x[P + 4], x[P + 5]);
+            let (u1, u2, fb_prev) = (x[P + 6], x[P + 7], x[P + 8]);
             // Controller at t_k: it measures y_k and feeds its estimator the force it believes
             // acted over the last interval (its own command of one or two samples ago).
             let y = (plant.c * s)[(0, 0)];
@@ -459,13 +488,10 @@ impl Lqg {
                 line[total_delay - 1]
             };
             let s_next = plant.phi * s + plant.gamma * force;
-            (
-                [
-                    s_next[0], s_next[1], s_next[2], s_next[3], w, line[0], line[1], xh[0], xh[1],
-                    xh[2], u, u1, fb,
-                ],
-                u,
-            )
+            let mut out = [0.0; N];
+            out[..P].copy_from_slice(s_next.as_slice());
+            out[P..].copy_from_slice(&[w, line[0], line[1], xh[0], xh[1], xh[2], u, u1, fb]);
+            (out, u)
         };
         let mut a = SMatrix::<f64, N, N>::zeros();
         let mut c_u = SMatrix::<f64, 1, N>::zeros();

@@ -109,7 +109,8 @@ impl<const N: usize> BoxProjection<N> {
     /// box. A non-finite `est` entry (which the controllers never produce) is replaced by the
     /// midpoint of its interval. After the call every entry is inside the box.
     pub fn step(&self, est: &mut [f64; N], rate: &[f64; N], dt: f64) {
-        let dt_ok = dt.is_finite() && dt > 0.0;
+        // `dt` finite and > 0 (NaN fails both tests): cheaper than `is_finite() && > 0`.
+        let dt_ok = dt > 0.0 && dt < f64::INFINITY;
         // The usual case, the estimate inside the box and every rate finite: there the blocking
         // of (19) is what the clamp does anyway (an estimate at a bound pushed outward comes back
         // to that bound), so the step is `clamp(est + dt·rate)`: the same numbers without the
