@@ -14,7 +14,11 @@ const OPTS: RunOptions = RunOptions {
 
 fn campaign(text: &str) -> Table {
     let tmp = tempfile::tempdir().unwrap();
-    std::fs::write(tmp.path().join("base.toml"), "[controller]\nkind = \"pd\"\n").unwrap();
+    std::fs::write(
+        tmp.path().join("base.toml"),
+        "[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
     let p = tmp.path().join("sweep.toml");
     std::fs::write(&p, text).unwrap();
     let s = Sweep::load(&p).unwrap_or_else(|e| panic!("{e}"));

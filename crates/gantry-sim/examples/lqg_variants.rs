@@ -100,7 +100,11 @@ fn main() {
         .skip(1)
         .map(|s| s.parse().expect("a bandwidth in Hz"))
         .collect();
-    let bws = if bws.is_empty() { vec![40.0, 120.0] } else { bws };
+    let bws = if bws.is_empty() {
+        vec![40.0, 120.0]
+    } else {
+        bws
+    };
     let table2 = PlantParams::paper();
     let off = |mass: f64, friction: f64| PlantParams {
         m1_kg: table2.m1_kg * mass,
@@ -143,7 +147,10 @@ fn main() {
         )
         .expect("LQG design");
         let p = *c.params();
-        println!("LQG {bw} Hz (delay in the model, h_design = {} m):\n", p.h_design_m);
+        println!(
+            "LQG {bw} Hz (delay in the model, h_design = {} m):\n",
+            p.h_design_m
+        );
         println!("| plant variant | x mode | θ mode |");
         println!("|---|---|---|");
         for (label, plant, beam, extra) in &variants {

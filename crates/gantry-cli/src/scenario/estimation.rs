@@ -290,7 +290,10 @@ mod tests {
         for mode in ["x", "θ"] {
             let name = format!("margins, {mode} mode (linear, design model)");
             let (_, v) = rows.iter().find(|(n, _)| *n == name).expect("a margin row");
-            assert!(v.starts_with("gain ×[0.1") && v.contains("], phase "), "{v}");
+            assert!(
+                v.starts_with("gain ×[0.1") && v.contains("], phase "),
+                "{v}"
+            );
         }
     }
 

@@ -506,14 +506,24 @@ impl Lqg {
         }
         let (next, _) = step(&[0.0; N], f);
         let b = SVector::<f64, N>::from_fn(|r, _| next[r] / units[r]);
-        if !(a.iter().chain(b.iter()).chain(c_u.iter()).all(|v| v.is_finite())) {
+        if !(a
+            .iter()
+            .chain(b.iter())
+            .chain(c_u.iter())
+            .all(|v| v.is_finite()))
+        {
             return Err(ParamError::new(
                 "mode",
                 j as f64,
                 "open loop has non-finite entries",
             ));
         }
-        Ok(ModeOpenLoop { a, b, c_u, ts_s: ts })
+        Ok(ModeOpenLoop {
+            a,
+            b,
+            c_u,
+            ts_s: ts,
+        })
     }
 
     /// The guaranteed margins of the design: per mode (`x`, `θ`), the gain, phase and delay

@@ -152,7 +152,11 @@ pub fn loop_margins<const N: usize>(
     d: f64,
     ts_s: f64,
 ) -> Result<LoopMargins, LinalgError> {
-    let finite = a.iter().chain(b.iter()).chain(c.iter()).all(|v| v.is_finite());
+    let finite = a
+        .iter()
+        .chain(b.iter())
+        .chain(c.iter())
+        .all(|v| v.is_finite());
     if !(finite && d.is_finite() && ts_s.is_finite() && ts_s > 0.0) {
         return Err(LinalgError::NonFinite);
     }
@@ -276,12 +280,18 @@ mod tests {
             let (am, bm, cm) = delayed_integrator(a);
             let m = loop_margins(&am, &bm, &cm, 0.0, ts).unwrap();
             assert!((m.gain_up - 1.0 / a).abs() < 1e-9 / a, "{a}: {m:?}");
-            assert!((m.gain_up_hz - (PI / 3.0) / (2.0 * PI * ts)).abs() < 1e-6, "{m:?}");
+            assert!(
+                (m.gain_up_hz - (PI / 3.0) / (2.0 * PI * ts)).abs() < 1e-6,
+                "{m:?}"
+            );
             assert_eq!(m.gain_down, 0.0);
             let th_c = 2.0 * libm::asin(a / 2.0);
             let pm = PI / 2.0 - 1.5 * th_c;
             assert!((m.phase_deg - pm * 180.0 / PI).abs() < 1e-7, "{a}: {m:?}");
-            assert!((m.crossover_hz - th_c / (2.0 * PI * ts)).abs() < 1e-6, "{m:?}");
+            assert!(
+                (m.crossover_hz - th_c / (2.0 * PI * ts)).abs() < 1e-6,
+                "{m:?}"
+            );
             assert!((m.delay_s - pm / th_c * ts).abs() < 1e-12, "{a}: {m:?}");
         }
     }
