@@ -110,7 +110,8 @@ fn solve_in_place<const N: usize>(
             }
         }
         let piv = m[(p, k)];
-        if !(piv.norm_sqr() > 0.0) {
+        let n = piv.norm_sqr();
+        if n.is_nan() || n <= 0.0 {
             return None;
         }
         if p != k {
