@@ -286,7 +286,7 @@ mod tests {
 
     #[test]
     fn the_lqg_report_rows_state_the_guaranteed_margins() {
-        let rows = lqg_rows(&LqgParams::bench());
+        let rows = super::lqg_rows(&gantry_core::control::LqgParams::bench());
         for mode in ["x", "θ"] {
             let name = format!("margins, {mode} mode (linear, design model)");
             let (_, v) = rows.iter().find(|(n, _)| *n == name).expect("a margin row");
