@@ -22,9 +22,10 @@
 //! configure time in the core ([`crate::linalg::dare`], bounded doubling, no allocation), so the
 //! C/embedded front ends can re-tune on the target; `update()` is a few 3×3 products.
 
-use nalgebra::{Matrix3, SMatrix, Vector2, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use super::guard::{GuardParams, MeasurementGuard};
+use super::margins::{loop_margins, LoopMargins};
 use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
 use crate::design::{mass_matrix, motor_forces_from_v, p_inv, v_from_motor_forces, Xi};
 use crate::error::ParamError;
@@ -175,6 +176,107 @@ fn regulator(
     })
 }
 
+/// Most extra samples of delay [`Lqg::mode_open_loop`] can put between controller and plant
+/// (beyond the one the design knows of).
+pub const MAX_EXTRA_DELAY: usize = 2;
+
+/// States of a [`ModePlant`]: the rigid mode and up to two flexible coordinates.
+pub const PLANT_STATES: usize = 6;
+
+/// States of [`ModeOpenLoop`]: plant [`PLANT_STATES`], delay line 1 + [`MAX_EXTRA_DELAY`],
+/// controller 6.
+pub const OPEN_LOOP_STATES: usize = PLANT_STATES + 1 + MAX_EXTRA_DELAY + 6;
+
+/// Transition of a [`ModePlant`].
+pub type PlantMatrix = SMatrix<f64, PLANT_STATES, PLANT_STATES>;
+/// Input of a [`ModePlant`].
+pub type PlantVector = SVector<f64, PLANT_STATES>;
+/// Output row of a [`ModePlant`].
+pub type PlantRow = SMatrix<f64, 1, PLANT_STATES>;
+
+/// The plant side of one mode's loop, sampled: `s⁺ = Φ·s + Γ·f`, `y = C·s`, with up to
+/// [`PLANT_STATES`] states (a rigid mode uses two, `(y, ẏ)`; each flexible coordinate adds
+/// `(η, η̇)`), `f` the mode force (N or N·m) and `y` what the encoders see of the mode (m or
+/// rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModePlant {
+    /// Transition `Φ`.
+    pub phi: PlantMatrix,
+    /// Input `Γ`.
+    pub gamma: PlantVector,
+    /// Output `C`.
+    pub c: PlantRow,
+}
+
+impl ModePlant {
+    /// The rigid mode `J·ÿ + b·ẏ + k·y = f` (exact ZOH; states `(y, ẏ)`, the others unused).
+    pub fn rigid(mp: &ModeParams, ts_s: f64) -> Result<Self, ParamError> {
+        let (phi3, gamma3) = mode_model(mp, ts_s)?;
+        let mut phi = PlantMatrix::zeros();
+        phi.fixed_view_mut::<2, 2>(0, 0)
+            .copy_from(&phi3.fixed_view::<2, 2>(0, 0));
+        let mut gamma = PlantVector::zeros();
+        gamma[0] = gamma3[0];
+        gamma[1] = gamma3[1];
+        let mut c = PlantRow::zeros();
+        c[0] = 1.0;
+        Ok(Self { phi, gamma, c })
+    }
+
+    /// A continuous model `ṡ = A·s + B·f`, `y = C·s`, sampled with a ZOH over `ts_s` (e.g. a
+    /// rigid mode coupled to beam modes: `s = (y, ẏ, η₁, η̇₁, η₂, η̇₂)`).
+    pub fn from_continuous(
+        a: &PlantMatrix,
+        b: &PlantVector,
+        c: &PlantRow,
+        ts_s: f64,
+    ) -> Result<Self, ParamError> {
+        positive("ts_s", ts_s)?;
+        let (phi, gamma) = linalg::zoh::<PLANT_STATES, 1, { PLANT_STATES + 1 }>(a, b, ts_s)
+            .map_err(|e| ParamError::new("ts_s", ts_s, e.reason()))?;
+        Ok(Self {
+            phi,
+            gamma: gamma.column(0).into_owned(),
+            c: *c,
+        })
+    }
+}
+
+/// One mode's loop broken at the plant input (module `margins`): `x⁺ = A·x + b·w`, controller
+/// output `u = c_u·x`, states scaled to counts and to the force that moves one count per sample.
+/// The loop transfer in the negative-feedback convention is `L = −c_u·(zI − A)⁻¹·b`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeOpenLoop {
+    /// Transition on (plant 6, delay line 3, estimate `x̂_{k−1}` 3, `u_{k−1}`, `u_{k−2}`,
+    /// `v_fb,k−1`).
+    pub a: SMatrix<f64, OPEN_LOOP_STATES, OPEN_LOOP_STATES>,
+    /// Input: the force `w` put into the plant's delay line.
+    pub b: SVector<f64, OPEN_LOOP_STATES>,
+    /// Output: the controller's command `u` (`w = u` closes the loop).
+    pub c_u: SMatrix<f64, 1, OPEN_LOOP_STATES>,
+    /// Sample period, s.
+    pub ts_s: f64,
+}
+
+impl ModeOpenLoop {
+    /// The closed loop `A + b·c_u` scaled by the plant gain `g` (`w = g·u`).
+    pub fn closed_loop(&self, g: f64) -> SMatrix<f64, OPEN_LOOP_STATES, OPEN_LOOP_STATES> {
+        self.a + self.b * self.c_u * g
+    }
+
+    /// Whether the loop with plant gain `g` is Schur-stable ([`linalg::is_schur_stable`]).
+    pub fn is_stable(&self, g: f64) -> bool {
+        linalg::is_schur_stable(&self.closed_loop(g))
+    }
+
+    /// The gain, phase and delay margins of the loop ([`loop_margins`]). Meaningful when the
+    /// loop is stable at `g = 1`.
+    pub fn margins(&self) -> Result<LoopMargins, ParamError> {
+        loop_margins(&self.a, &self.b, &(-self.c_u), 0.0, self.ts_s)
+            .map_err(|e| ParamError::new("margins", self.ts_s, e.reason()))
+    }
+}
+
 /// The LQG controller (module docs). Not from the paper.
 #[derive(Clone, Copy, Debug)]
 pub struct Lqg {
@@ -305,6 +407,135 @@ impl Lqg {
             }
         }
         Ok(cl)
+    }
+
+    /// Mode `j`'s loop (0: `x`, 1: `θ`) broken at the plant input, with `plant` in place of
+    /// the design's mode and `extra_delay` samples of delay (at most [`MAX_EXTRA_DELAY`]) the
+    /// design does not know of: plant, delay line, the estimator, the regulator, the `−d̂`
+    /// cancellation and the controller's own memory of its commands, without saturation,
+    /// friction or feedforward (they do not enter a linear mode's error dynamics).
+    pub fn mode_open_loop(
+        &self,
+        j: usize,
+        plant: &ModePlant,
+        extra_delay: usize,
+    ) -> Result<ModeOpenLoop, ParamError> {
+        const N: usize = OPEN_LOOP_STATES;
+        if extra_delay > MAX_EXTRA_DELAY {
+            return Err(ParamError::new(
+                "extra_delay",
+                extra_delay as f64,
+                "at most MAX_EXTRA_DELAY (2) samples",
+            ));
+        }
+        let j = j.min(1);
+        let Some(obs) = self.est.mode_observers() else {
+            return Err(ParamError::new(
+                "mode",
+                j as f64,
+                "no model-based estimator",
+            ));
+        };
+        let (phi, gamma) = obs[j].model();
+        let m = obs[j].gain();
+        let k = self.reg[j].k;
+        let delay = self.p.delay;
+        let total_delay = usize::from(delay) + extra_delay;
+        let modes = design_modes(&self.p.design, self.p.h_design_m);
+        let q = if j == 0 {
+            self.p.resolution_m
+        } else {
+            self.p.resolution_m / self.p.design.lb_m
+        };
+        let ts = self.p.ts_s;
+        let f = modes[j].inertia * q / (ts * ts);
+        const P: usize = PLANT_STATES;
+        let units = [
+            q,
+            q / ts,
+            q,
+            q / ts,
+            q,
+            q / ts,
+            f,
+            f,
+            f,
+            q,
+            q / ts,
+            f,
+            f,
+            f,
+            f,
+        ];
+        // x = (s[6], line[3], x̂[3], u1, u2, fb); returns (x⁺, u).
+        let step = |x: &[f64; N], w: f64| -> ([f64; N], f64) {
+            let s = PlantVector::from_fn(|r, _| x[r]);
+            let line = [x[P], x[P + 1], x[P + 2]];
+            let xh_prev = Vector3::new(x[P + 3], x[P + 4], x[P + 5]);
+            let (u1, u2, fb_prev) = (x[P + 6], x[P + 7], x[P + 8]);
+            // Controller at t_k: it measures y_k and feeds its estimator the force it believes
+            // acted over the last interval (its own command of one or two samples ago).
+            let y = (plant.c * s)[(0, 0)];
+            let applied = if delay { u2 } else { u1 };
+            let pred = phi * xh_prev + gamma * applied;
+            let xh = pred + m * (y - pred[0]);
+            let fb = -(k * Vector3::new(xh[0], xh[1], fb_prev))[(0, 0)];
+            let u = fb - xh[2];
+            // Plant over [t_k, t_k+1): the broken input w, `total_delay` samples late.
+            let force = if total_delay == 0 {
+                w
+            } else {
+                line[total_delay - 1]
+            };
+            let s_next = plant.phi * s + plant.gamma * force;
+            let mut out = [0.0; N];
+            out[..P].copy_from_slice(s_next.as_slice());
+            out[P..].copy_from_slice(&[w, line[0], line[1], xh[0], xh[1], xh[2], u, u1, fb]);
+            (out, u)
+        };
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        let mut c_u = SMatrix::<f64, 1, N>::zeros();
+        for col in 0..N {
+            let mut e = [0.0; N];
+            e[col] = units[col];
+            let (next, u) = step(&e, 0.0);
+            for r in 0..N {
+                a[(r, col)] = next[r] / units[r];
+            }
+            c_u[(0, col)] = u / f;
+        }
+        let (next, _) = step(&[0.0; N], f);
+        let b = SVector::<f64, N>::from_fn(|r, _| next[r] / units[r]);
+        if !(a
+            .iter()
+            .chain(b.iter())
+            .chain(c_u.iter())
+            .all(|v| v.is_finite()))
+        {
+            return Err(ParamError::new(
+                "mode",
+                j as f64,
+                "open loop has non-finite entries",
+            ));
+        }
+        Ok(ModeOpenLoop {
+            a,
+            b,
+            c_u,
+            ts_s: ts,
+        })
+    }
+
+    /// The guaranteed margins of the design: per mode (`x`, `θ`), the gain, phase and delay
+    /// margins of the loop broken at the plant input, on the design model's rigid mode with the
+    /// delay the design knows of ([`Self::mode_open_loop`], [`ModeOpenLoop::margins`]).
+    pub fn margins(&self) -> Result<[LoopMargins; 2], ParamError> {
+        let modes = design_modes(&self.p.design, self.p.h_design_m);
+        let one = |j: usize| -> Result<LoopMargins, ParamError> {
+            let plant = ModePlant::rigid(&modes[j], self.p.ts_s)?;
+            self.mode_open_loop(j, &plant, 0)?.margins()
+        };
+        Ok([one(0)?, one(1)?])
     }
 
     /// Checks that the linear closed loop of both modes stays Schur-stable for every corner of
