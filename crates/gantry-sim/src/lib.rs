@@ -33,6 +33,8 @@ pub mod integrator;
 pub mod log;
 pub mod logfile;
 pub mod metrics;
+#[cfg(feature = "parquet")]
+pub mod parquet_sink;
 pub mod profile;
 pub mod sensors;
 pub mod sink;
@@ -55,6 +57,8 @@ pub use logfile::{read_log, LogReadError, LogTable};
 pub use metrics::{
     ErrorStats, ForceStats, Metrics, MetricsAccumulator, MetricsOptions, RunStatus, Window,
 };
+#[cfg(feature = "parquet")]
+pub use parquet_sink::ParquetSink;
 pub use profile::{Disturbance, ForceProfile, ForceTable, OpenLoop};
 pub use sink::{Every, RunInfo, Sink};
 pub use truth::TruthConfig;
