@@ -28,6 +28,34 @@ pub struct RunOptions {
 /// Name of the table an unsharded campaign (and `gantry merge` by default) writes.
 pub const RESULTS_FILE: &str = "results.csv";
 
+/// The same table as Parquet, written beside [`RESULTS_FILE`] ([`crate::parquet`]).
+pub const RESULTS_PARQUET: &str = "results.parquet";
+
+/// Where the Parquet copy of the CSV table `csv` goes: the same name with `.parquet`.
+pub fn parquet_beside(csv: &Path) -> PathBuf {
+    csv.with_extension("parquet")
+}
+
+/// Refuses to overwrite a file at `path` that is not a Parquet table gantry wrote.
+pub fn check_parquet_output(path: &Path) -> Result<(), CampaignError> {
+    if std::fs::symlink_metadata(path).is_ok()
+        && !std::fs::read(path).is_ok_and(|b| crate::parquet::is_ours(&b))
+    {
+        return Err(CampaignError::BadOption(format!(
+            "{} exists and is not a table gantry wrote; move it away or choose another --out",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes `table` as Parquet to `path` atomically.
+pub fn write_parquet(path: &Path, table: &Table) -> Result<(), CampaignError> {
+    let out = |e: String| CampaignError::Output(e);
+    let bytes = crate::parquet::to_parquet(table).map_err(out)?;
+    write_atomic(path, &bytes).map_err(|e| out(format!("cannot write {}: {e}", path.display())))
+}
+
 /// Columns after the value columns: status and time of divergence.
 pub const STATUS_COLUMNS: [&str; 2] = ["status", "diverged_at_s"];
 
@@ -130,11 +158,15 @@ pub fn check_output(dir: &Path, shard: Option<Shard>) -> Result<(), CampaignErro
             )));
         }
     }
+    if shard.is_none() {
+        check_parquet_output(&parquet_beside(&path))?;
+    }
     Ok(())
 }
 
 /// Writes the table of `shard` (or the whole campaign) into `dir` atomically and returns the
-/// file written. A shard file starts with its [`ShardHeader`].
+/// file written. A shard file starts with its [`ShardHeader`]; the whole campaign's table is
+/// also written as [`RESULTS_PARQUET`] (first, so that `results.csv` marks a complete output).
 pub fn write_output(
     dir: &Path,
     sweep: &Sweep,
@@ -163,6 +195,9 @@ pub fn write_output(
         }
     };
     let path = output_path(dir, shard);
+    if shard.is_none() {
+        write_parquet(&parquet_beside(&path), table)?;
+    }
     write_atomic(&path, &bytes)
         .map_err(|e| out(format!("cannot write {}: {e}", path.display())))?;
     Ok(path)

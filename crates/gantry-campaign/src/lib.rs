@@ -20,6 +20,7 @@
 
 pub mod exec;
 pub mod merge;
+pub mod parquet;
 pub mod shard;
 pub mod slurm;
 pub mod sweep;

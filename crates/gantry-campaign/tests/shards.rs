@@ -29,6 +29,46 @@ seed = 5
 "plant.m1_kg" = { dist = "log_normal", median = 32.0, sigma = 0.1 }
 "#;
 
+/// Reads `pq` back with the parquet crate's row reader and checks every cell against `table`.
+fn assert_parquet_holds(pq: &Path, table: &gantry_campaign::table::Table) {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
+    let r = SerializedFileReader::new(std::fs::File::open(pq).unwrap()).unwrap();
+    let kv = r
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap()
+        .clone();
+    let unit = |c: &str| {
+        kv.iter()
+            .find(|e| e.key == format!("gantry.unit.{c}"))
+            .and_then(|e| e.value.clone())
+    };
+    assert_eq!(unit("e_s_rms_m").as_deref(), Some("m"));
+    assert_eq!(unit("plant.m1_kg").as_deref(), Some("kg"));
+    assert_eq!(unit("status").as_deref(), Some(""));
+    let rows: Vec<_> = r.get_row_iter(None).unwrap().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), table.rows.len());
+    for (row, (_, cells)) in rows.iter().zip(&table.rows) {
+        let fields: Vec<_> = row.get_column_iter().collect();
+        assert_eq!(fields.len(), table.columns.len());
+        for ((name, f), (cell, col)) in fields.iter().zip(cells.iter().zip(&table.columns)) {
+            assert_eq!(*name, col);
+            let ok = match f {
+                Field::Long(i) => *cell == i.to_string(),
+                Field::Str(s) => cell == s,
+                Field::Null => cell.is_empty(),
+                Field::Double(v) => cell
+                    .parse::<f64>()
+                    .is_ok_and(|c| c.to_bits() == v.to_bits() || (c.is_nan() && v.is_nan())),
+                _ => false,
+            };
+            assert!(ok, "{}: column {col}: {f:?} vs CSV {cell:?}", pq.display());
+        }
+    }
+}
+
 fn opts(shard: Option<Shard>, jobs: usize) -> RunOptions {
     RunOptions {
         shard,
@@ -54,6 +94,16 @@ fn three_shards_merged_equal_the_unsharded_table() {
     }
     let (_, merged) = merge_dirs(&[out]).unwrap();
     assert_eq!(merged.to_csv().unwrap(), whole_csv);
+
+    // The Parquet tables: the unsharded run's `results.parquet` and the merged one hold the
+    // CSV's values, cell by cell, with the units in the metadata.
+    let whole_dir = tmp.path().join("whole");
+    exec::write_output(&whole_dir, &sweep, None, &whole).unwrap();
+    let merged_pq = tmp.path().join("merged.parquet");
+    exec::write_parquet(&merged_pq, &merged).unwrap();
+    for pq in [whole_dir.join(exec::RESULTS_PARQUET), merged_pq] {
+        assert_parquet_holds(&pq, &whole);
+    }
 
     // Both statuses appear: a 2 µm skew limit makes runs diverge, and they are rows.
     let text = String::from_utf8(whole_csv).unwrap();

@@ -84,6 +84,8 @@ pub enum LogFormat {
     /// CSV, one row per sample, shortest round-trip numbers.
     #[default]
     Csv,
+    /// Parquet: the CSV's columns as doubles, zstd, bounded row groups, units in the metadata.
+    Parquet,
     /// No log file (tables, figures and report only).
     None,
 }
@@ -93,6 +95,7 @@ impl LogFormat {
     pub fn extension(self) -> &'static str {
         match self {
             Self::Csv | Self::None => "csv",
+            Self::Parquet => "parquet",
         }
     }
 }
@@ -337,6 +340,12 @@ pub fn run_logged(
     match format {
         LogFormat::Csv | LogFormat::None => {
             let mut sink = gantry_sim::Every::new(gantry_sim::CsvSink::new(file), every);
+            let r = run::run_into(sc, &mut sink);
+            sink.inner.finish().with_context(cannot)?;
+            Ok(r)
+        }
+        LogFormat::Parquet => {
+            let mut sink = gantry_sim::Every::new(gantry_sim::ParquetSink::new(file), every);
             let r = run::run_into(sc, &mut sink);
             sink.inner.finish().with_context(cannot)?;
             Ok(r)

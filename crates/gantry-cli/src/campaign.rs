@@ -247,16 +247,20 @@ pub fn merge_cmd(inputs: &[PathBuf], out: Option<&Path>, quiet: bool) -> Result<
             out.display()
         )));
     }
+    let pq = exec::parquet_beside(&out);
+    exec::check_parquet_output(&pq).map_err(cli_error)?;
+    exec::write_parquet(&pq, &table).map_err(cli_error)?;
     let bytes = table.to_csv().map_err(|e| anyhow!(e))?;
     gantry_campaign::write_atomic(&out, &bytes)
         .map_err(|e| anyhow!("cannot write {}: {e}", out.display()))?;
     if !quiet {
         let msg = format!(
-            "merged {} shards of sweep {} ({} runs) → {}",
+            "merged {} shards of sweep {} ({} runs) → {} (and {})",
             h.shard.count,
             h.sweep,
             table.rows.len(),
-            out.display()
+            out.display(),
+            pq.display()
         );
         say(&msg)?;
     }

@@ -507,9 +507,14 @@ pub fn paper(opt: &RunOptions, args: &PaperArgs) -> Result<(), CliError> {
     let abs = absolute(&final_dir);
     say(&report::wrap(
         &format!(
-            "Outputs in {}: table.md, table-tuned.md (and .csv, table.txt), logs/, figures/, \
+            "Outputs in {}: table.md, table-tuned.md (and .csv, table.txt), {}figures/, \
              scenarios/",
-            abs.display()
+            abs.display(),
+            if opt.log_format == app::LogFormat::None {
+                ""
+            } else {
+                "logs/, "
+            }
         ),
         report::TERMINAL_COLUMNS,
     ))?;

@@ -9,6 +9,8 @@
 
 use std::path::Path;
 
+use gantry_sim::LogTable;
+
 use crate::error::IdentError;
 
 /// The signals the identification reads, in the order of [`ColumnMap::SIGNALS`].
@@ -344,7 +346,7 @@ fn strip_unit<'a>(key: &str, name: &'a str) -> &'a str {
 /// matches `x1_meas_m` and the other way round). Two such headers are an error, not a guess.
 fn find_column(
     source: &str,
-    headers: &csv::StringRecord,
+    headers: &[String],
     key: &str,
     col: &str,
 ) -> Result<Option<usize>, IdentError> {
@@ -378,38 +380,20 @@ fn find_column(
     }
 }
 
-/// Reads a CSV log (header row, `#` comment lines allowed) with the given column mapping.
-/// Column names match with or without their unit suffix ([`unit_suffixes`]).
-pub fn read_csv_path(path: impl AsRef<Path>, map: &ColumnMap) -> Result<Dataset, IdentError> {
-    let path = path.as_ref();
-    let name = path.display().to_string();
-    let file = std::fs::File::open(path)
-        .map_err(|e| IdentError::log(&name, 0, "", "", format!("cannot open the log: {e}")))?;
-    read_csv(std::io::BufReader::new(file), &name, map)
-}
-
-/// Like [`read_csv_path`] from any reader; `source` names it in messages.
-pub fn read_csv(
-    rdr: impl std::io::Read,
+/// The header indices of the mapped signals (time, x1, x2, u1, u2, then h when mapped), each
+/// with its name as the file has it.
+fn locate_columns(
     source: &str,
+    headers: &[String],
     map: &ColumnMap,
-) -> Result<Dataset, IdentError> {
-    let mut r = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_reader(rdr);
-    let headers = r
-        .headers()
-        .map_err(|e| IdentError::log(source, 1, "", "", format!("cannot read the header: {e}")))?
-        .clone();
+) -> Result<Vec<(usize, String)>, IdentError> {
     let find = |key: &str, col: &str| -> Result<usize, IdentError> {
-        let found = match find_column(source, &headers, key, col)? {
+        let found = match find_column(source, headers, key, col)? {
             Some(i) => Some(i),
             None => alias(col).and_then(|a| headers.iter().position(|h| h == a)),
         };
         found.ok_or_else(|| {
-            let have: Vec<&str> = headers.iter().take(12).collect();
+            let have: Vec<&str> = headers.iter().take(12).map(String::as_str).collect();
             IdentError::log(
                 source,
                 1,
@@ -427,23 +411,95 @@ pub fn read_csv(
     let mut idx = Vec::with_capacity(6);
     for (key, col) in map.required() {
         let j = find(key, col)?;
-        idx.push((j, headers[j].to_string()));
+        idx.push((j, headers[j].clone()));
     }
     if let Some(h) = &map.h {
         let j = find("h", h)?;
-        idx.push((j, headers[j].to_string()));
+        idx.push((j, headers[j].clone()));
     }
-    // The names as the file has them (a legacy log's `x1_meas` rather than `x1_meas_m`), so
-    // that messages name the column the user sees.
+    Ok(idx)
+}
+
+/// The mapping with the names as the file has them (a legacy log's `x1_meas` rather than
+/// `x1_meas_m`), so that messages name the column the user sees.
+fn found_map(idx: &[(usize, String)], map: &ColumnMap) -> ColumnMap {
     let found = |i: usize| idx[i].1.clone();
-    let map = ColumnMap {
+    ColumnMap {
         time: found(0),
         x1: found(1),
         x2: found(2),
         u1: found(3),
         u2: found(4),
         h: map.h.as_ref().map(|_| found(5)),
-    };
+    }
+}
+
+/// The data set of a log read by [`gantry_sim::read_log`] (CSV or Parquet), with the same
+/// column matching as [`read_csv`]; messages give 1-based row numbers as lines.
+pub fn from_table(table: &LogTable, map: &ColumnMap) -> Result<Dataset, IdentError> {
+    let source = table.source.display().to_string();
+    let idx = locate_columns(&source, &table.names, map)?;
+    let found = found_map(&idx, map);
+    let col = |i: usize| table.columns[idx[i].0].clone();
+    let h = found.h.as_ref().map(|_| col(5));
+    Dataset::from_columns(
+        &source,
+        found.clone(),
+        col(0),
+        col(1),
+        col(2),
+        col(3),
+        col(4),
+        h,
+        None,
+    )
+}
+
+/// Reads a log with the given column mapping: a `.parquet` file through
+/// [`gantry_sim::read_log`], anything else as CSV (header row, `#` comment lines allowed).
+/// Column names match with or without their unit suffix ([`unit_suffixes`]).
+pub fn read_csv_path(path: impl AsRef<Path>, map: &ColumnMap) -> Result<Dataset, IdentError> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    let parquet = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("parquet"));
+    if parquet {
+        let table = gantry_sim::read_log(path).map_err(|e| {
+            IdentError::log(
+                &name,
+                e.row.unwrap_or(0),
+                e.column.as_deref().unwrap_or(""),
+                "",
+                e.reason,
+            )
+        })?;
+        return from_table(&table, map);
+    }
+    let file = std::fs::File::open(path)
+        .map_err(|e| IdentError::log(&name, 0, "", "", format!("cannot open the log: {e}")))?;
+    read_csv(std::io::BufReader::new(file), &name, map)
+}
+
+/// Like [`read_csv_path`] from any reader; `source` names it in messages.
+pub fn read_csv(
+    rdr: impl std::io::Read,
+    source: &str,
+    map: &ColumnMap,
+) -> Result<Dataset, IdentError> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(rdr);
+    let headers: Vec<String> = r
+        .headers()
+        .map_err(|e| IdentError::log(source, 1, "", "", format!("cannot read the header: {e}")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let idx = locate_columns(source, &headers, map)?;
+    let map = found_map(&idx, map);
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); idx.len()];
     let mut lines = Vec::new();
     let mut rec = csv::StringRecord::new();
