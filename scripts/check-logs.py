@@ -37,6 +37,18 @@ def read(path, units):
     return pd.read_parquet(path), None
 
 
+def same_bits(a, b):
+    """Every value of `a` and `b` the same f64, bit for bit (NaN equal to NaN; a CSV column of
+    integers is read as int64 by pandas, so both are compared as float64)."""
+    import numpy as np
+
+    for c in a.columns:
+        x, y = a[c].to_numpy(dtype="float64"), b[c].to_numpy(dtype="float64")
+        if not ((x.view("int64") == y.view("int64")) | (np.isnan(x) & np.isnan(y))).all():
+            return False
+    return True
+
+
 def check(path, cols):
     order = [n for n, _ in cols]
     log, err = read(path, dict(cols))
@@ -69,8 +81,8 @@ def main():
     for p in sys.argv[1:]:
         twin = csvs.get(pathlib.Path(p).stem)
         if p.endswith(".parquet") and twin:
-            a, b = pd.read_csv(twin, float_precision="round_trip"), pd.read_parquet(p)
-            if not (list(a.columns) == list(b.columns) and a.equals(b)):
+            a, b = pd.read_csv(twin), pd.read_parquet(p)
+            if not (list(a.columns) == list(b.columns) and same_bits(a, b)):
                 errors.append(f"{p}: not the same numbers as {twin}")
             else:
                 print(f"{p}: the same {a.size} numbers as {twin}")
