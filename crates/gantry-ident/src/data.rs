@@ -444,7 +444,7 @@ pub fn from_table(table: &LogTable, map: &ColumnMap) -> Result<Dataset, IdentErr
     let h = found.h.as_ref().map(|_| col(5));
     Dataset::from_columns(
         &source,
-        found.clone(),
+        found,
         col(0),
         col(1),
         col(2),
@@ -558,6 +558,54 @@ mod tests {
         read_csv(src.as_bytes(), "log.csv", &ColumnMap::default())
             .unwrap_err()
             .to_string()
+    }
+
+    #[test]
+    fn a_parquet_log_reads_as_its_csv_twin() {
+        use gantry_sim::parquet_sink::{double_schema, write_double_row_group, writer_properties};
+        let text = log(300, good);
+        let csv = read_csv(text.as_bytes(), "log.csv", &ColumnMap::default()).unwrap();
+        // The same table as a Parquet log with the unit-named columns (in two row groups).
+        let table =
+            gantry_sim::logfile::read_csv_from(text.as_bytes(), Path::new("l.csv")).unwrap();
+        let names = ["t_s", "x1_meas_m", "x2_meas_m", "u1_n", "u2_n", "h_m"];
+        let props = std::sync::Arc::new(writer_properties(Vec::new()).unwrap());
+        let mut w = parquet::file::writer::SerializedFileWriter::new(
+            Vec::new(),
+            double_schema("t", &names).unwrap(),
+            props,
+        )
+        .unwrap();
+        for rows in [0..100, 100..300] {
+            let part: Vec<Vec<f64>> = table
+                .columns
+                .iter()
+                .map(|c| c[rows.clone()].to_vec())
+                .collect();
+            write_double_row_group(&mut w, &part).unwrap();
+        }
+        let bytes = w.into_inner().unwrap();
+        let path =
+            std::env::temp_dir().join(format!("gantry-ident-{}.parquet", std::process::id()));
+        std::fs::write(&path, bytes).unwrap();
+        let pq = read_csv_path(&path, &ColumnMap::default());
+        std::fs::write(&path, b"not parquet").unwrap();
+        let bad = read_csv_path(&path, &ColumnMap::default())
+            .unwrap_err()
+            .to_string();
+        let _ = std::fs::remove_file(&path);
+        let pq = pq.unwrap();
+        assert_eq!(
+            (&pq.t_s, &pq.x1_m, &pq.x2_m),
+            (&csv.t_s, &csv.x1_m, &csv.x2_m)
+        );
+        assert_eq!(
+            (&pq.u1_n, &pq.u2_n, &pq.h_m),
+            (&csv.u1_n, &csv.u2_n, &csv.h_m)
+        );
+        assert_eq!(pq.ts_s, csv.ts_s);
+        assert_eq!(pq.columns.x1, "x1_meas_m");
+        assert!(bad.contains("not a readable Parquet file"), "{bad}");
     }
 
     #[test]

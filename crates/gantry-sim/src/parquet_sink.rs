@@ -529,7 +529,7 @@ mod tests {
         {
             let mut b = good.clone();
             b[i] ^= 0x5a;
-            std::fs::write(&p, &b).unwrap();
+            std::fs::write(&p, b).unwrap();
             let r = crate::read_log(&p);
             match r {
                 Ok(t) => assert!(t.columns.iter().all(|c| c.len() == t.len())),
