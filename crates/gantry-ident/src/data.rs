@@ -9,6 +9,8 @@
 
 use std::path::Path;
 
+use gantry_sim::LogTable;
+
 use crate::error::IdentError;
 
 /// The signals the identification reads, in the order of [`ColumnMap::SIGNALS`].
@@ -344,7 +346,7 @@ fn strip_unit<'a>(key: &str, name: &'a str) -> &'a str {
 /// matches `x1_meas_m` and the other way round). Two such headers are an error, not a guess.
 fn find_column(
     source: &str,
-    headers: &csv::StringRecord,
+    headers: &[String],
     key: &str,
     col: &str,
 ) -> Result<Option<usize>, IdentError> {
@@ -378,38 +380,20 @@ fn find_column(
     }
 }
 
-/// Reads a CSV log (header row, `#` comment lines allowed) with the given column mapping.
-/// Column names match with or without their unit suffix ([`unit_suffixes`]).
-pub fn read_csv_path(path: impl AsRef<Path>, map: &ColumnMap) -> Result<Dataset, IdentError> {
-    let path = path.as_ref();
-    let name = path.display().to_string();
-    let file = std::fs::File::open(path)
-        .map_err(|e| IdentError::log(&name, 0, "", "", format!("cannot open the log: {e}")))?;
-    read_csv(std::io::BufReader::new(file), &name, map)
-}
-
-/// Like [`read_csv_path`] from any reader; `source` names it in messages.
-pub fn read_csv(
-    rdr: impl std::io::Read,
+/// The header indices of the mapped signals (time, x1, x2, u1, u2, then h when mapped), each
+/// with its name as the file has it.
+fn locate_columns(
     source: &str,
+    headers: &[String],
     map: &ColumnMap,
-) -> Result<Dataset, IdentError> {
-    let mut r = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_reader(rdr);
-    let headers = r
-        .headers()
-        .map_err(|e| IdentError::log(source, 1, "", "", format!("cannot read the header: {e}")))?
-        .clone();
+) -> Result<Vec<(usize, String)>, IdentError> {
     let find = |key: &str, col: &str| -> Result<usize, IdentError> {
-        let found = match find_column(source, &headers, key, col)? {
+        let found = match find_column(source, headers, key, col)? {
             Some(i) => Some(i),
             None => alias(col).and_then(|a| headers.iter().position(|h| h == a)),
         };
         found.ok_or_else(|| {
-            let have: Vec<&str> = headers.iter().take(12).collect();
+            let have: Vec<&str> = headers.iter().take(12).map(String::as_str).collect();
             IdentError::log(
                 source,
                 1,
@@ -427,23 +411,95 @@ pub fn read_csv(
     let mut idx = Vec::with_capacity(6);
     for (key, col) in map.required() {
         let j = find(key, col)?;
-        idx.push((j, headers[j].to_string()));
+        idx.push((j, headers[j].clone()));
     }
     if let Some(h) = &map.h {
         let j = find("h", h)?;
-        idx.push((j, headers[j].to_string()));
+        idx.push((j, headers[j].clone()));
     }
-    // The names as the file has them (a legacy log's `x1_meas` rather than `x1_meas_m`), so
-    // that messages name the column the user sees.
+    Ok(idx)
+}
+
+/// The mapping with the names as the file has them (a legacy log's `x1_meas` rather than
+/// `x1_meas_m`), so that messages name the column the user sees.
+fn found_map(idx: &[(usize, String)], map: &ColumnMap) -> ColumnMap {
     let found = |i: usize| idx[i].1.clone();
-    let map = ColumnMap {
+    ColumnMap {
         time: found(0),
         x1: found(1),
         x2: found(2),
         u1: found(3),
         u2: found(4),
         h: map.h.as_ref().map(|_| found(5)),
-    };
+    }
+}
+
+/// The data set of a log read by [`gantry_sim::read_log`] (CSV or Parquet), with the same
+/// column matching as [`read_csv`]; messages give 1-based row numbers as lines.
+pub fn from_table(table: &LogTable, map: &ColumnMap) -> Result<Dataset, IdentError> {
+    let source = table.source.display().to_string();
+    let idx = locate_columns(&source, &table.names, map)?;
+    let found = found_map(&idx, map);
+    let col = |i: usize| table.columns[idx[i].0].clone();
+    let h = found.h.as_ref().map(|_| col(5));
+    Dataset::from_columns(
+        &source,
+        found,
+        col(0),
+        col(1),
+        col(2),
+        col(3),
+        col(4),
+        h,
+        None,
+    )
+}
+
+/// Reads a log with the given column mapping: a `.parquet` file through
+/// [`gantry_sim::read_log`], anything else as CSV (header row, `#` comment lines allowed).
+/// Column names match with or without their unit suffix ([`unit_suffixes`]).
+pub fn read_csv_path(path: impl AsRef<Path>, map: &ColumnMap) -> Result<Dataset, IdentError> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    let parquet = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("parquet"));
+    if parquet {
+        let table = gantry_sim::read_log(path).map_err(|e| {
+            IdentError::log(
+                &name,
+                e.row.unwrap_or(0),
+                e.column.as_deref().unwrap_or(""),
+                "",
+                e.reason,
+            )
+        })?;
+        return from_table(&table, map);
+    }
+    let file = std::fs::File::open(path)
+        .map_err(|e| IdentError::log(&name, 0, "", "", format!("cannot open the log: {e}")))?;
+    read_csv(std::io::BufReader::new(file), &name, map)
+}
+
+/// Like [`read_csv_path`] from any reader; `source` names it in messages.
+pub fn read_csv(
+    rdr: impl std::io::Read,
+    source: &str,
+    map: &ColumnMap,
+) -> Result<Dataset, IdentError> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(rdr);
+    let headers: Vec<String> = r
+        .headers()
+        .map_err(|e| IdentError::log(source, 1, "", "", format!("cannot read the header: {e}")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let idx = locate_columns(source, &headers, map)?;
+    let map = found_map(&idx, map);
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); idx.len()];
     let mut lines = Vec::new();
     let mut rec = csv::StringRecord::new();
@@ -502,6 +558,54 @@ mod tests {
         read_csv(src.as_bytes(), "log.csv", &ColumnMap::default())
             .unwrap_err()
             .to_string()
+    }
+
+    #[test]
+    fn a_parquet_log_reads_as_its_csv_twin() {
+        use gantry_sim::parquet_sink::{double_schema, write_double_row_group, writer_properties};
+        let text = log(300, good);
+        let csv = read_csv(text.as_bytes(), "log.csv", &ColumnMap::default()).unwrap();
+        // The same table as a Parquet log with the unit-named columns (in two row groups).
+        let table =
+            gantry_sim::logfile::read_csv_from(text.as_bytes(), Path::new("l.csv")).unwrap();
+        let names = ["t_s", "x1_meas_m", "x2_meas_m", "u1_n", "u2_n", "h_m"];
+        let props = std::sync::Arc::new(writer_properties(Vec::new()).unwrap());
+        let mut w = parquet::file::writer::SerializedFileWriter::new(
+            Vec::new(),
+            double_schema("t", &names).unwrap(),
+            props,
+        )
+        .unwrap();
+        for rows in [0..100, 100..300] {
+            let part: Vec<Vec<f64>> = table
+                .columns
+                .iter()
+                .map(|c| c[rows.clone()].to_vec())
+                .collect();
+            write_double_row_group(&mut w, &part).unwrap();
+        }
+        let bytes = w.into_inner().unwrap();
+        let path =
+            std::env::temp_dir().join(format!("gantry-ident-{}.parquet", std::process::id()));
+        std::fs::write(&path, bytes).unwrap();
+        let pq = read_csv_path(&path, &ColumnMap::default());
+        std::fs::write(&path, b"not parquet").unwrap();
+        let bad = read_csv_path(&path, &ColumnMap::default())
+            .unwrap_err()
+            .to_string();
+        let _ = std::fs::remove_file(&path);
+        let pq = pq.unwrap();
+        assert_eq!(
+            (&pq.t_s, &pq.x1_m, &pq.x2_m),
+            (&csv.t_s, &csv.x1_m, &csv.x2_m)
+        );
+        assert_eq!(
+            (&pq.u1_n, &pq.u2_n, &pq.h_m),
+            (&csv.u1_n, &csv.u2_n, &csv.h_m)
+        );
+        assert_eq!(pq.ts_s, csv.ts_s);
+        assert_eq!(pq.columns.x1, "x1_meas_m");
+        assert!(bad.contains("not a readable Parquet file"), "{bad}");
     }
 
     #[test]
