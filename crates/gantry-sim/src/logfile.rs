@@ -132,6 +132,10 @@ pub const UNIT_SUFFIXES: [(&str, &str); 11] = [
 
 /// The unit a column name's suffix says (`x1_m` → `m`, `lambda_per_s` → `1/s`), `""` if none.
 pub fn unit_of_name(name: &str) -> &'static str {
+    // Our own columns first: a legacy name such as `e_s` (a length) ends like a time.
+    if let Some(i) = column_index(name) {
+        return COLUMNS[i].unit;
+    }
     UNIT_SUFFIXES
         .iter()
         .find(|(suffix, _)| name.len() > suffix.len() && name.ends_with(suffix))
@@ -279,7 +283,16 @@ mod tests {
         assert!(t.column("x2_m").is_none());
         let old = read("t,x1\n0,1\n").unwrap();
         assert_eq!(old.column("x1_m"), Some(&[1.0][..]));
-        assert_eq!(old.units, ["", ""]);
+        assert_eq!(old.units, ["s", "m"]);
+    }
+
+    /// Reported at merge: legacy `e_s` (a length, m) was given the unit "s" by its suffix.
+    #[test]
+    fn legacy_e_s_read_as_seconds() {
+        for c in &COLUMNS {
+            assert_eq!(unit_of_name(c.legacy), c.unit, "legacy {}", c.legacy);
+        }
+        assert_eq!(unit_of_name("e_s"), "m");
     }
 
     #[test]
