@@ -10,13 +10,14 @@ use gantry_campaign::exec::{self, RunOptions};
 use gantry_campaign::shard::{jobs_from, Shard};
 use gantry_campaign::slurm::SlurmPlan;
 use gantry_campaign::{
-    CampaignError, Engine, Located, Outcome, Problem, ScenarioText, Status, Sweep,
+    CampaignError, Engine, Located, Outcome, Problem, ScenarioText, Status, Sweep, Table,
 };
 
 use crate::diag::{CliError, Diagnostic};
 use crate::run::{preflight, run};
 use crate::say::say;
 use crate::scenario::{load_str, Overrides, Scenario};
+use crate::sweepfig;
 
 /// The metric columns of a campaign table, SI units in the names: maximum and RMS of the
 /// synchronous error `e_s` and the tracking error `e_x` over the whole run and over the
@@ -134,6 +135,8 @@ pub struct SweepArgs {
     pub emit_slurm: bool,
     /// `--array N`: number of shards of the emitted job array.
     pub array: Option<usize>,
+    /// `--no-figures`: write the tables only.
+    pub no_figures: bool,
 }
 
 fn env_var(k: &str) -> Option<String> {
@@ -202,6 +205,11 @@ pub fn sweep_cmd(path: &Path, a: &SweepArgs) -> Result<(), CliError> {
         .transpose()
         .map_err(cli_error)?;
     exec::check_output(&out, shard).map_err(cli_error)?;
+    // A shard's rows are a slice: figures come from the merged table.
+    let figures = shard.is_none() && !a.no_figures;
+    if figures {
+        sweepfig::check_outputs(&out).map_err(cli_error)?;
+    }
     let t0 = Instant::now();
     let table = exec::run_campaign(
         &sweep,
@@ -213,12 +221,15 @@ pub fn sweep_cmd(path: &Path, a: &SweepArgs) -> Result<(), CliError> {
         },
     )
     .map_err(cli_error)?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    if figures {
+        write_figures(&out, &table, &sweep.name, a.quiet)?;
+    }
     let written = exec::write_output(&out, &sweep, shard, &table).map_err(cli_error)?;
     if !a.quiet {
         let (n, ok, div, err) = exec::summary(&table);
         let msg = format!(
-            "{n} runs ({ok} ok, {div} diverged, {err} error) in {:.1} s on {jobs} threads → {}",
-            t0.elapsed().as_secs_f64(),
+            "{n} runs ({ok} ok, {div} diverged, {err} error) in {wall_s:.1} s on {jobs} threads → {}",
             written.display()
         );
         say(&msg)?;
@@ -226,8 +237,38 @@ pub fn sweep_cmd(path: &Path, a: &SweepArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `gantry merge`: combines shard files into one table (default `<first DIR>/results.csv`).
-pub fn merge_cmd(inputs: &[PathBuf], out: Option<&Path>, quiet: bool) -> Result<(), CliError> {
+/// Draws the figures and the sensitivity ranking of `table` into `dir` ([`sweepfig`]) and says
+/// what was written and what was skipped (unless `quiet`).
+pub fn write_figures(dir: &Path, table: &Table, name: &str, quiet: bool) -> Result<(), CliError> {
+    let f = sweepfig::build(table, name).map_err(|e| CliError::Output(anyhow!(e)))?;
+    let files = sweepfig::write(dir, &f, name).map_err(cli_error)?;
+    if !quiet {
+        let figs = f.figures.len();
+        let mut msg = format!(
+            "{figs} figure{} (SVG and PNG) in {}, fields ranked in {}",
+            if figs == 1 { "" } else { "s" },
+            dir.join(sweepfig::FIGURES_DIR).display(),
+            files
+                .iter()
+                .find(|p| p.ends_with(sweepfig::SENSITIVITY_CSV))
+                .map_or_else(String::new, |p| p.display().to_string())
+        );
+        for s in &f.skipped {
+            msg.push_str(&format!("\nskipped: {s}"));
+        }
+        say(&msg)?;
+    }
+    Ok(())
+}
+
+/// `gantry merge`: combines shard files into one table (default `<first DIR>/results.csv`) and,
+/// with `figures`, writes the same figures as an unsharded run into the table's folder.
+pub fn merge_cmd(
+    inputs: &[PathBuf],
+    out: Option<&Path>,
+    quiet: bool,
+    figures: bool,
+) -> Result<(), CliError> {
     let (h, table) = gantry_campaign::merge_dirs(inputs).map_err(cli_error)?;
     let out = match out {
         Some(o) => o.to_path_buf(),
@@ -249,6 +290,15 @@ pub fn merge_cmd(inputs: &[PathBuf], out: Option<&Path>, quiet: bool) -> Result<
     }
     let pq = exec::parquet_beside(&out);
     exec::check_parquet_output(&pq).map_err(cli_error)?;
+    let dir = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+        .to_path_buf();
+    if figures {
+        sweepfig::check_outputs(&dir).map_err(cli_error)?;
+        write_figures(&dir, &table, &h.sweep, quiet)?;
+    }
     exec::write_parquet(&pq, &table).map_err(cli_error)?;
     let bytes = table.to_csv().map_err(|e| anyhow!(e))?;
     gantry_campaign::write_atomic(&out, &bytes)

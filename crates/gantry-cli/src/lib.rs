@@ -29,6 +29,7 @@ pub mod run;
 pub mod say;
 pub mod scenario;
 pub mod suggest;
+pub mod sweepfig;
 pub mod trace;
 pub mod tune;
 pub mod tuned;

@@ -224,8 +224,11 @@ enum Command {
     /// Run a campaign: a sweep file's grid × Monte Carlo draws × base scenarios × controllers.
     ///
     /// Writes one table, a row per run (index, swept values, status, metrics), as
-    /// DIR/results.csv, or with --shard the slice's DIR/shard-IIII-of-NNNN.csv for
-    /// `gantry merge`. With --emit-slurm, writes Slurm job scripts instead (docs/cluster/).
+    /// DIR/results.csv and DIR/results.parquet, figures (DIR/figures/sweep_errors.svg/.png:
+    /// e_s and e_x distributions per controller; sweep_sensitivity: the objective against each
+    /// swept field) and DIR/sensitivity.csv/.md (fields ranked by Spearman's ρ); or with
+    /// --shard the slice's DIR/shard-IIII-of-NNNN.csv for `gantry merge`. With --emit-slurm,
+    /// writes Slurm job scripts instead (docs/cluster/).
     Sweep {
         /// The sweep file (TOML; see docs/cluster/README.md).
         sweep: PathBuf,
@@ -249,8 +252,14 @@ enum Command {
         /// With --emit-slurm: the number of shards (array tasks) [default: min(runs, 10)].
         #[arg(long, value_name = "N", requires = "emit_slurm")]
         array: Option<usize>,
+        /// Write the tables only: no figures and no sensitivity.csv (very large campaigns).
+        #[arg(long)]
+        no_figures: bool,
     },
     /// Merge the shard files of a campaign into one table, refusing an incomplete or mixed set.
+    ///
+    /// Writes FILE (results.csv) and results.parquet beside it, and the same figures and
+    /// sensitivity.csv/.md as an unsharded `gantry sweep` into FILE's folder.
     Merge {
         /// Folders holding shard-*-of-*.csv files (or the files themselves).
         #[arg(required = true)]
@@ -261,6 +270,9 @@ enum Command {
         /// No summary.
         #[arg(long, short = 'q')]
         quiet: bool,
+        /// Write the tables only: no figures and no sensitivity.csv.
+        #[arg(long)]
+        no_figures: bool,
     },
     /// Home and square the gantry from the scenario's initial (racked) state.
     ///
@@ -498,6 +510,7 @@ fn main() -> ExitCode {
             quiet,
             emit_slurm,
             array,
+            no_figures,
         } => gantry_cli::campaign::sweep_cmd(
             &sweep,
             &gantry_cli::campaign::SweepArgs {
@@ -507,6 +520,7 @@ fn main() -> ExitCode {
                 quiet,
                 emit_slurm,
                 array,
+                no_figures,
             },
         ),
         Command::Tune {
@@ -536,9 +550,12 @@ fn main() -> ExitCode {
             jobs,
             quiet,
         }),
-        Command::Merge { dirs, out, quiet } => {
-            gantry_cli::campaign::merge_cmd(&dirs, out.as_deref(), quiet)
-        }
+        Command::Merge {
+            dirs,
+            out,
+            quiet,
+            no_figures,
+        } => gantry_cli::campaign::merge_cmd(&dirs, out.as_deref(), quiet, !no_figures),
     };
     match result {
         Ok(()) => ExitCode::from(EXIT_OK),

@@ -43,6 +43,8 @@ pub enum Dash {
     Solid,
     /// A dashed line (references, true values, bounds, coinciding curves).
     Dashed,
+    /// No line: a filled dot of radius `width` px per point (a scatter).
+    Points,
 }
 
 /// One curve of a panel.
@@ -76,6 +78,15 @@ impl Series {
     pub fn dashed(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
         Self {
             dash: Dash::Dashed,
+            width: 2,
+            ..Self::line(label, color, points)
+        }
+    }
+
+    /// A scatter: a dot of radius 2 px per point, no line.
+    pub fn points(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            dash: Dash::Points,
             width: 2,
             ..Self::line(label, color, points)
         }
@@ -743,6 +754,13 @@ fn draw_legend<DB: DrawingBackend>(
                         a += 13;
                     }
                 }
+                Dash::Points => la
+                    .draw(&Circle::new(
+                        (cx + SWATCH / 2, cy),
+                        s.width.max(2) + 1,
+                        s.color.filled(),
+                    ))
+                    .map_err(err)?,
             }
             la.draw(&Text::new(
                 s.label.clone(),
@@ -834,6 +852,12 @@ where
                 .map_err(err)?,
             Dash::Dashed => chart
                 .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                .map_err(err)?,
+            Dash::Points => chart
+                .draw_series(
+                    pts.into_iter()
+                        .map(|p| Circle::new(p, s.width.max(1), s.color.filled())),
+                )
                 .map_err(err)?,
         };
     }
