@@ -297,6 +297,9 @@ pub fn merge_cmd(
         .to_path_buf();
     if figures {
         sweepfig::check_outputs(&dir).map_err(cli_error)?;
+    }
+    std::fs::create_dir_all(&dir).map_err(|e| anyhow!("cannot create {}: {e}", dir.display()))?;
+    if figures {
         write_figures(&dir, &table, &h.sweep, quiet)?;
     }
     exec::write_parquet(&pq, &table).map_err(cli_error)?;

@@ -512,9 +512,29 @@ pub fn build(table: &Table, name: &str) -> Result<SweepFigures, String> {
                         Some(_) => format!("{} (level)", f.path),
                         None => f.path.clone(),
                     };
-                    let mut p = Panel::new(label.clone(), &x_label, "objective (µm)");
+                    let rho = sensitivity
+                        .iter()
+                        .find(|r| {
+                            r.base == *base && r.controller == g.controller && r.field == f.path
+                        })
+                        .and_then(|r| r.rho);
+                    let title = match rho {
+                        Some(r) => format!("{label} (Spearman ρ = {r:+.2})"),
+                        None => label.clone(),
+                    };
+                    let mut p = Panel::new(title, &x_label, "objective (µm)");
                     if wants_log(pairs.iter().map(|(_, y)| *y)) {
                         p = p.log();
+                    }
+                    // 3 % of room on each side, so the extreme dots are not cut by the axes.
+                    let (x0, x1) = pairs
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, (x, _)| {
+                            (a.0.min(*x), a.1.max(*x))
+                        });
+                    if x1 > x0 {
+                        let pad = 0.03 * (x1 - x0);
+                        p = p.x_fixed(x0 - pad, x1 + pad);
                     }
                     match f.kind {
                         FieldKind::MonteCarlo => {

@@ -128,19 +128,24 @@ fn the_shortened_builtin_campaign_writes_valid_figures_and_merged_shards_draw_th
         !tmp.path().join("parts/figures").exists(),
         "a shard draws no figures"
     );
-    ok(&gantry(tmp.path(), &["merge", "parts", "-q"]));
+    // Into a folder that does not exist yet (merge_into_a_new_folder: it used to fail writing
+    // results.parquet there).
+    ok(&gantry(
+        tmp.path(),
+        &["merge", "parts", "--out", "fresh/results.csv", "-q"],
+    ));
     assert_eq!(
-        fs::read(tmp.path().join("parts/results.csv")).unwrap(),
+        fs::read(tmp.path().join("fresh/results.csv")).unwrap(),
         fs::read(tmp.path().join("whole/results.csv")).unwrap()
     );
     assert_eq!(
-        files_of(&tmp.path().join("parts/figures")),
+        files_of(&tmp.path().join("fresh/figures")),
         files_of(&figs),
         "merged figures differ from the unsharded run's"
     );
     for f in [sweepfig::SENSITIVITY_CSV, sweepfig::SENSITIVITY_MD] {
         assert_eq!(
-            fs::read(tmp.path().join("parts").join(f)).unwrap(),
+            fs::read(tmp.path().join("fresh").join(f)).unwrap(),
             fs::read(tmp.path().join("whole").join(f)).unwrap(),
             "{f}"
         );
