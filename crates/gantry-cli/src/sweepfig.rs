@@ -28,7 +28,7 @@ use gantry_campaign::{CampaignError, Table};
 use plotters::style::RGBColor;
 use rayon::prelude::*;
 
-use crate::figures::{controller_color, slug};
+use crate::figures::{add_distinct, controller_color, slug, Curve};
 use crate::montecarlo::quantile;
 use crate::plot::{Dash, Figure, Panel, Series};
 use crate::report::controller_label;
@@ -378,6 +378,7 @@ pub fn build(table: &Table, name: &str) -> Result<SweepFigures, String> {
             ));
         } else {
             let mut panels = Vec::new();
+            let mut coinciding = Vec::new();
             for (c, title) in &metrics {
                 let per: Vec<Vec<f64>> = groups
                     .iter()
@@ -398,6 +399,7 @@ pub fn build(table: &Table, name: &str) -> Result<SweepFigures, String> {
                 if log {
                     p = p.log();
                 }
+                let mut curves: Vec<Curve> = Vec::new();
                 for ((g, v), (label, color)) in groups.iter().zip(&per).zip(&styles) {
                     let n = g.rows.len() as f64;
                     let pts: Vec<(f64, f64)> = v
@@ -406,32 +408,37 @@ pub fn build(table: &Table, name: &str) -> Result<SweepFigures, String> {
                         .map(|(i, x)| ((i as f64 + 0.5) / n, *x))
                         .collect();
                     let pts = subsample(&pts, MAX_POINTS);
-                    if pts.is_empty() {
-                        continue;
+                    match pts.len() {
+                        0 => {}
+                        1 => p = p.with(Series::points(label.clone(), *color, pts)),
+                        _ => curves.push((label.clone(), *color, pts)),
                     }
-                    p = p.with(if pts.len() < 2 {
-                        Series::points(label.clone(), *color, pts)
-                    } else {
-                        Series::line(label.clone(), *color, pts).with_width(2)
-                    });
+                }
+                let (p, same) = add_distinct(p, curves, 2);
+                for (a, b) in same {
+                    coinciding.push(format!("{title}: {a} ≈ {b}"));
                 }
                 panels.push(p);
             }
-            figures.push(
-                Figure::new(
-                    fig_name("sweep_errors", base, several),
-                    format!("{name}{where_}: distribution of the errors over the runs"),
-                    panels,
-                    2,
-                    (560, 340),
-                )
-                .note(
-                    "Each curve is one controller's quantile function (its sorted values \
-                     against the fraction of its runs; the value at 0.5 is the median); lower \
-                     is better.",
-                )
-                .note(failed_note.clone()),
-            );
+            let mut fig = Figure::new(
+                fig_name("sweep_errors", base, several),
+                format!("{name}{where_}: distribution of the errors over the runs"),
+                panels,
+                2,
+                (560, 340),
+            )
+            .note(
+                "Each curve is one controller's quantile function (its sorted values against \
+                 the fraction of its runs; the value at 0.5 is the median); lower is better.",
+            )
+            .note(failed_note.clone());
+            if !coinciding.is_empty() {
+                fig = fig.note(format!(
+                    "Within 2 % of each other, the second drawn dashed on top: {}.",
+                    coinciding.join("; ")
+                ));
+            }
+            figures.push(fig);
         }
         // Sensitivity.
         let objs: Vec<Vec<f64>> = groups
