@@ -225,8 +225,8 @@ enum Command {
     ///
     /// Writes one table, a row per run (index, swept values, status, metrics), as
     /// DIR/results.csv and DIR/results.parquet, figures (DIR/figures/sweep_errors.svg/.png:
-    /// e_s and e_x distributions per controller; sweep_sensitivity: the objective against each
-    /// swept field) and DIR/sensitivity.csv/.md (fields ranked by Spearman's ρ); or with
+    /// e_s and e_x distributions per controller; sweep_sensitivity_FIELD: the objective against
+    /// each swept field) and DIR/sensitivity.csv/.md (fields ranked by Spearman's ρ); or with
     /// --shard the slice's DIR/shard-IIII-of-NNNN.csv for `gantry merge`. With --emit-slurm,
     /// writes Slurm job scripts instead (docs/cluster/).
     Sweep {

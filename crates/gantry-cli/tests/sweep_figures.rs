@@ -411,3 +411,46 @@ fn a_scatter_is_bounded_to_max_points() {
         .unwrap();
     assert_eq!(a.panels[0].series[0].points.len(), sweepfig::MAX_POINTS);
 }
+
+#[test]
+fn a_categorical_grid_axis_is_drawn_by_level_and_not_ranked() {
+    // As campaigns/estimators-realistic.toml: a grid over `estimator.kind` (words).
+    let mut t = synthetic(30, |_| false);
+    let g = t.columns.iter().position(|c| c == "g_m").unwrap();
+    t.columns[g] = "estimator.kind".into();
+    for (_, r) in &mut t.rows {
+        r[g] = match r[g].as_str() {
+            "1" => "sensors",
+            "2" => "kalman",
+            _ => "low_pass",
+        }
+        .into();
+    }
+    let f = sweepfig::build(&t, "categorical").unwrap();
+    let row = f
+        .sensitivity
+        .iter()
+        .find(|r| r.field == "estimator.kind" && r.controller == "pd")
+        .unwrap();
+    assert_eq!((row.rho, row.rank), (None, None));
+    assert!(
+        row.why.as_deref().unwrap().contains("categorical"),
+        "{row:?}"
+    );
+    let fig = f
+        .figures
+        .iter()
+        .find(|x| x.name == "sweep_sensitivity_estimator_kind")
+        .unwrap();
+    let notes = fig.notes.join(" ");
+    assert!(
+        notes.contains("Levels: 0 = sensors, 1 = kalman, 2 = low_pass."),
+        "{notes}"
+    );
+    assert_eq!(
+        fig.panels[0].series[0].points.len(),
+        3,
+        "a median per level"
+    );
+    fig.to_svg().unwrap();
+}
