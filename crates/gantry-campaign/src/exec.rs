@@ -158,15 +158,15 @@ pub fn check_output(dir: &Path, shard: Option<Shard>) -> Result<(), CampaignErro
             )));
         }
     }
-    if shard.is_none() {
-        check_parquet_output(&parquet_beside(&path))?;
-    }
+    check_parquet_output(&parquet_beside(&path))?;
     Ok(())
 }
 
 /// Writes the table of `shard` (or the whole campaign) into `dir` atomically and returns the
-/// file written. A shard file starts with its [`ShardHeader`]; the whole campaign's table is
-/// also written as [`RESULTS_PARQUET`] (first, so that `results.csv` marks a complete output).
+/// file written. A shard file starts with its [`ShardHeader`], and its rows are also written as
+/// `shard-IIII-of-NNNN.parquet` (the header in its metadata); the whole campaign's table is
+/// also written as [`RESULTS_PARQUET`] (the Parquet first, so that the CSV marks a complete
+/// output).
 pub fn write_output(
     dir: &Path,
     sweep: &Sweep,
@@ -177,10 +177,14 @@ pub fn write_output(
     std::fs::create_dir_all(dir)
         .map_err(|e| out(format!("cannot create {}: {e}", dir.display())))?;
     let csv = table.to_csv().map_err(out)?;
+    let path = output_path(dir, shard);
     let bytes = match shard {
-        None => csv,
+        None => {
+            write_parquet(&parquet_beside(&path), table)?;
+            csv
+        }
         Some(s) => {
-            let mut b = ShardHeader {
+            let header = ShardHeader {
                 sweep: sweep.name.clone(),
                 sweep_hash: sweep.hash.clone(),
                 version: VERSION.into(),
@@ -188,16 +192,16 @@ pub fn write_output(
                 runs: table.rows.len(),
                 total_runs: sweep.run_count(),
             }
-            .render()
-            .into_bytes();
+            .render();
+            let pq = crate::parquet::shard_to_parquet(table, &header).map_err(out)?;
+            let pq_path = dir.join(s.parquet_name());
+            write_atomic(&pq_path, &pq)
+                .map_err(|e| out(format!("cannot write {}: {e}", pq_path.display())))?;
+            let mut b = header.into_bytes();
             b.extend_from_slice(&csv);
             b
         }
     };
-    let path = output_path(dir, shard);
-    if shard.is_none() {
-        write_parquet(&parquet_beside(&path), table)?;
-    }
     write_atomic(&path, &bytes)
         .map_err(|e| out(format!("cannot write {}: {e}", path.display())))?;
     Ok(path)

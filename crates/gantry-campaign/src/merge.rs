@@ -17,10 +17,13 @@ fn refuse(file: &Path, message: String) -> CampaignError {
     )))
 }
 
-/// Whether `name` looks like a shard file (`shard-IIII-of-NNNN.csv`).
+/// Whether `name` looks like a shard file (`shard-IIII-of-NNNN.csv` or `.parquet`).
 pub fn is_shard_name(name: &str) -> bool {
     name.strip_prefix("shard-")
-        .and_then(|r| r.strip_suffix(".csv"))
+        .and_then(|r| {
+            r.strip_suffix(".csv")
+                .or_else(|| r.strip_suffix(".parquet"))
+        })
         .and_then(|r| r.split_once("-of-"))
         .is_some_and(|(i, n)| {
             !i.is_empty()
@@ -48,6 +51,15 @@ pub fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, CampaignError> {
                 })
                 .collect();
             here.sort();
+            // A shard written as both CSV and Parquet is read once, from its CSV.
+            let csv: Vec<PathBuf> = here
+                .iter()
+                .filter(|f| f.extension().is_some_and(|e| e == "csv"))
+                .cloned()
+                .collect();
+            here.retain(|f| {
+                f.extension().is_some_and(|e| e == "csv") || !csv.contains(&f.with_extension("csv"))
+            });
             files.extend(here);
         } else if p.is_file() {
             files.push(p.clone());
@@ -60,7 +72,7 @@ pub fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, CampaignError> {
     }
     if files.is_empty() {
         return Err(CampaignError::BadOption(format!(
-            "no shard files (shard-*-of-*.csv) in {}",
+            "no shard files (shard-*-of-*.csv or .parquet) in {}",
             inputs
                 .iter()
                 .map(|p| p.display().to_string())
@@ -71,6 +83,44 @@ pub fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, CampaignError> {
     Ok(files)
 }
 
+/// A shard's header, columns and rows, from its CSV or its Parquet file.
+type ShardRows = (ShardHeader, Vec<String>, Vec<Vec<String>>);
+
+fn read_shard(f: &Path) -> Result<ShardRows, CampaignError> {
+    if f.extension().is_some_and(|e| e == "parquet") {
+        let (header, t) = crate::parquet::read_table(f).map_err(|m| refuse(f, m))?;
+        let header = header.ok_or_else(|| {
+            refuse(
+                f,
+                format!(
+                    "not a gantry shard file (its metadata has no `{}` entry)",
+                    crate::parquet::SHARD_KEY
+                ),
+            )
+        })?;
+        let (h, _) = ShardHeader::parse(&header).map_err(|m| refuse(f, m))?;
+        return Ok((h, t.columns, t.rows.into_iter().map(|(_, r)| r).collect()));
+    }
+    let text =
+        std::fs::read_to_string(f).map_err(|e| refuse(f, format!("cannot read shard: {e}")))?;
+    let (h, csv_text) = ShardHeader::parse(&text).map_err(|m| refuse(f, m))?;
+    let mut rd = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(csv_text.as_bytes());
+    let columns: Vec<String> = rd
+        .headers()
+        .map_err(|e| refuse(f, format!("its table is not CSV: {e}")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let mut rows = Vec::new();
+    for rec in rd.records() {
+        let rec = rec.map_err(|e| refuse(f, format!("bad CSV row: {e}")))?;
+        rows.push(rec.iter().map(str::to_string).collect());
+    }
+    Ok((h, columns, rows))
+}
+
 /// Merges the shards in `inputs` (folders or files) into one table and its header, checking
 /// that they are exactly the shards of one sweep.
 pub fn merge_dirs(inputs: &[PathBuf]) -> Result<(ShardHeader, Table), CampaignError> {
@@ -79,18 +129,7 @@ pub fn merge_dirs(inputs: &[PathBuf]) -> Result<(ShardHeader, Table), CampaignEr
     let mut seen: BTreeMap<usize, PathBuf> = BTreeMap::new();
     let mut rows: Vec<(usize, Vec<String>)> = Vec::new();
     for f in &files {
-        let text =
-            std::fs::read_to_string(f).map_err(|e| refuse(f, format!("cannot read shard: {e}")))?;
-        let (h, csv_text) = ShardHeader::parse(&text).map_err(|m| refuse(f, m))?;
-        let mut rd = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .from_reader(csv_text.as_bytes());
-        let columns: Vec<String> = rd
-            .headers()
-            .map_err(|e| refuse(f, format!("its table is not CSV: {e}")))?
-            .iter()
-            .map(str::to_string)
-            .collect();
+        let (h, columns, records) = read_shard(f)?;
         if let Some((f0, h0, c0)) = &first {
             let foreign = |what: &str, a: &str, b: &str| {
                 refuse(
@@ -137,10 +176,9 @@ pub fn merge_dirs(inputs: &[PathBuf]) -> Result<(ShardHeader, Table), CampaignEr
             ));
         }
         let mut n = 0;
-        for rec in rd.records() {
-            let rec = rec.map_err(|e| refuse(f, format!("bad CSV row: {e}")))?;
+        for rec in records {
             let run: usize = rec
-                .get(0)
+                .first()
                 .and_then(|r| r.parse().ok())
                 .ok_or_else(|| refuse(f, format!("row {} has no run index", n + 1)))?;
             if !h.shard.contains(run) || run >= h.total_runs {
@@ -152,7 +190,7 @@ pub fn merge_dirs(inputs: &[PathBuf]) -> Result<(ShardHeader, Table), CampaignEr
                     ),
                 ));
             }
-            rows.push((run, rec.iter().map(str::to_string).collect()));
+            rows.push((run, rec));
             n += 1;
         }
         if n != h.runs || n != h.shard.len_of(h.total_runs) {

@@ -77,12 +77,72 @@ fn kind_of(name: &str, cells: &[&str]) -> Kind {
     }
 }
 
+/// Metadata key holding a shard's header lines ([`crate::table::ShardHeader::render`]).
+pub const SHARD_KEY: &str = "gantry.shard";
+
 /// The table as Parquet bytes.
 pub fn to_parquet(table: &Table) -> Result<Vec<u8>, String> {
-    write(table).map_err(|e| format!("cannot encode the table as Parquet: {e}"))
+    write(table, None).map_err(|e| format!("cannot encode the table as Parquet: {e}"))
 }
 
-fn write(table: &Table) -> Result<Vec<u8>, ParquetError> {
+/// A shard's table as Parquet bytes, its header lines in the [`SHARD_KEY`] metadata entry.
+pub fn shard_to_parquet(table: &Table, header: &str) -> Result<Vec<u8>, String> {
+    write(table, Some(header)).map_err(|e| format!("cannot encode the shard as Parquet: {e}"))
+}
+
+/// Reads a Parquet table gantry wrote back into its cells, each formatted as the CSV holds it
+/// (a double in the shortest form that reads back to the same `f64`, null as an empty cell),
+/// and the [`SHARD_KEY`] metadata entry when present.
+pub fn read_table(path: &std::path::Path) -> Result<(Option<String>, Table), String> {
+    use ::parquet::file::reader::{FileReader, SerializedFileReader};
+    use ::parquet::record::Field;
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
+    let r = SerializedFileReader::new(f).map_err(|e| format!("not a Parquet file: {e}"))?;
+    let header = r
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .and_then(|kv| kv.iter().find(|e| e.key == SHARD_KEY))
+        .and_then(|e| e.value.clone());
+    let columns: Vec<String> = r
+        .metadata()
+        .file_metadata()
+        .schema_descr()
+        .columns()
+        .iter()
+        .map(|c| c.name().to_string())
+        .collect();
+    let rows_iter = r
+        .get_row_iter(None)
+        .map_err(|e| format!("cannot read its rows: {e}"))?;
+    let mut rows = Vec::new();
+    for (n, row) in rows_iter.enumerate() {
+        let row = row.map_err(|e| format!("bad row {}: {e}", n + 1))?;
+        let mut cells = Vec::with_capacity(columns.len());
+        for (_, f) in row.get_column_iter() {
+            cells.push(match f {
+                Field::Null => String::new(),
+                Field::Long(i) => i.to_string(),
+                Field::Double(x) => format!("{x}"),
+                Field::Str(s) => s.clone(),
+                other => {
+                    return Err(format!(
+                        "row {}: a cell of a type gantry does not write ({other})",
+                        n + 1
+                    ))
+                }
+            });
+        }
+        let run = cells
+            .first()
+            .and_then(|c| c.parse().ok())
+            .ok_or_else(|| format!("row {} has no run index", n + 1))?;
+        rows.push((run, cells));
+    }
+    Ok((header, Table { columns, rows }))
+}
+
+fn write(table: &Table, shard_header: Option<&str>) -> Result<Vec<u8>, ParquetError> {
     let n = table.columns.len();
     let cells: Vec<Vec<&str>> = (0..n)
         .map(|j| {
@@ -117,7 +177,7 @@ fn write(table: &Table) -> Result<Vec<u8>, ParquetError> {
             .with_fields(fields)
             .build()?,
     );
-    let kv = table
+    let mut kv: Vec<KeyValue> = table
         .columns
         .iter()
         .map(|c| {
@@ -127,6 +187,9 @@ fn write(table: &Table) -> Result<Vec<u8>, ParquetError> {
             )
         })
         .collect();
+    if let Some(h) = shard_header {
+        kv.push(KeyValue::new(SHARD_KEY.to_string(), h.to_string()));
+    }
     let props = WriterProperties::builder()
         .set_created_by(CREATED_BY.to_string())
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))

@@ -38,6 +38,11 @@ impl Shard {
         format!("shard-{:04}-of-{:04}.csv", self.index, self.count)
     }
 
+    /// The same rows as Parquet, e.g. `shard-0003-of-0010.parquet`.
+    pub fn parquet_name(&self) -> String {
+        format!("shard-{:04}-of-{:04}.parquet", self.index, self.count)
+    }
+
     /// Builds a shard, checking `index < count` and `1 <= count <= MAX_SHARDS`; `what` names
     /// the source of the numbers in the message.
     pub fn new(index: usize, count: usize, what: &str) -> Result<Self, CampaignError> {

@@ -92,8 +92,27 @@ fn three_shards_merged_equal_the_unsharded_table() {
         assert_eq!(t.rows.len(), 8);
         exec::write_output(&out, &sweep, s, &t).unwrap();
     }
-    let (_, merged) = merge_dirs(&[out]).unwrap();
+    // `out` holds every shard as CSV and as Parquet: each is read once.
+    let (_, merged) = merge_dirs(std::slice::from_ref(&out)).unwrap();
     assert_eq!(merged.to_csv().unwrap(), whole_csv);
+
+    // Three Parquet shards alone, and a mixed set, merge to the same table.
+    let pq_only = tmp.path().join("pq");
+    let mixed = tmp.path().join("mixed");
+    std::fs::create_dir_all(&pq_only).unwrap();
+    std::fs::create_dir_all(&mixed).unwrap();
+    for i in 0..3 {
+        let s = Shard::new(i, 3, "test").unwrap();
+        let name = s.parquet_name();
+        std::fs::copy(out.join(&name), pq_only.join(&name)).unwrap();
+        let pick = if i == 1 { s.file_name() } else { name };
+        std::fs::copy(out.join(&pick), mixed.join(&pick)).unwrap();
+    }
+    for dir in [pq_only, mixed] {
+        let (h, t) = merge_dirs(std::slice::from_ref(&dir)).unwrap();
+        assert_eq!((h.shard.count, h.total_runs), (3, 24));
+        assert_eq!(t.to_csv().unwrap(), whole_csv, "{}", dir.display());
+    }
 
     // The Parquet tables: the unsharded run's `results.parquet` and the merged one hold the
     // CSV's values, cell by cell, with the units in the metadata.

@@ -227,7 +227,7 @@ enum Command {
     /// DIR/results.csv and DIR/results.parquet, figures (DIR/figures/sweep_errors.svg/.png:
     /// e_s and e_x distributions per controller; sweep_sensitivity_FIELD: the objective against
     /// each swept field) and DIR/sensitivity.csv/.md (fields ranked by Spearman's ρ); or with
-    /// --shard the slice's DIR/shard-IIII-of-NNNN.csv for `gantry merge`. With --emit-slurm,
+    /// --shard the slice's DIR/shard-IIII-of-NNNN.csv and .parquet for `gantry merge`. With --emit-slurm,
     /// writes Slurm job scripts instead (docs/cluster/).
     Sweep {
         /// The sweep file (TOML; see docs/cluster/README.md).
@@ -261,7 +261,8 @@ enum Command {
     /// Writes FILE (results.csv) and results.parquet beside it, and the same figures and
     /// sensitivity.csv/.md as an unsharded `gantry sweep` into FILE's folder.
     Merge {
-        /// Folders holding shard-*-of-*.csv files (or the files themselves).
+        /// Folders holding shard-*-of-*.csv or .parquet files (or the files themselves; a
+        /// shard present as both is read from its CSV).
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
         /// The table to write [default: <first DIR>/results.csv].

@@ -180,10 +180,11 @@ fn merge_refuses_missing_duplicate_and_foreign_shards_and_a_rerun_completes() {
         assert!(!d.join("merged.csv").exists());
     };
 
-    // Missing: shard 1 removed.
+    // Missing: shard 1 removed (its CSV and its Parquet copy).
     let s1 = d.join("shards/shard-0001-of-0003.csv");
     let s1_bytes = fs::read(&s1).unwrap();
     fs::remove_file(&s1).unwrap();
+    fs::remove_file(s1.with_extension("parquet")).unwrap();
     merge_refused(
         &["merge", "shards", "--out", "merged.csv"],
         &["1 of 3 shards missing", "shard-0001-of-0003.csv"],
