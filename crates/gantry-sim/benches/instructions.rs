@@ -22,6 +22,7 @@ mod common;
 
 #[library_benchmark]
 #[bench::ideal_s1_arscr(common::case("ideal_s1_arscr"))]
+#[bench::realistic_s1_arscr(common::case("realistic_s1_arscr"))]
 fn run_20s(case: (SimConfig, AnyController)) -> SimLog {
     let (cfg, mut ctrl) = case;
     match run_closed_loop(black_box(&cfg), &mut ctrl) {

@@ -59,11 +59,15 @@
 //! **Bad measurements.** See [`super::guard`]: a rejected sample touches no state (no NaN can
 //! reach `ξ̂`) and returns the last good command, then zero.
 
+use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+
 use nalgebra::{Matrix2, Matrix4, Vector2};
 
 use super::guard::{GuardParams, MeasurementGuard};
 use super::projection::BoxProjection;
-use super::{limit, rejected_signals, tracking_signals, Command, Controller, Measurement, Signals};
+use super::{
+    limit, rejected_signals, tracking_signals_at, Command, Controller, Measurement, Signals,
+};
 use crate::design::{self, DesignSignals, Xi};
 use crate::error::ParamError;
 use crate::model::beam_from_motor;
@@ -267,7 +271,10 @@ impl ArscrParams {
 }
 
 /// ARSCR, or RSCR with [`ArscrParams::adaptation`] `= false`. See the module docs.
-#[derive(Clone, Copy, Debug)]
+///
+/// Not `Copy`: the memo of `λ` is filled lazily by [`Controller::signals`] (atomics, so the
+/// controller stays `Sync`).
+#[derive(Clone, Debug)]
 pub struct Arscr {
     p: ArscrParams,
     limits: ForceLimits,
@@ -280,8 +287,39 @@ pub struct Arscr {
     cap_x: f64,
     /// The `θ` row's cap and the `h` (m) it is for (it depends on `h` only).
     cap_theta: CapMemo,
-    lambda: LambdaMemo,
-    sig: Signals,
+    /// Theorem 1's `λ`, computed when the signals are read ([`Controller::signals`]), not by
+    /// `update()`: only logging needs it.
+    lambda: SharedLambdaMemo,
+    /// What the last `update()` computed that the signals are made of.
+    last: Last,
+}
+
+/// The raw values of the last sample; [`Controller::signals`] builds the [`Signals`] (with the
+/// Lyapunov value and `λ`) from them, so `update()` does not pay for what only logging reads.
+#[derive(Clone, Copy, Debug)]
+enum Last {
+    /// No sample since construction or `reset()`.
+    None,
+    /// The measurement was rejected; the fallback command, N.
+    Rejected([f64; 2]),
+    /// A tracking sample.
+    Tracked(Tracked),
+}
+
+/// The values of one accepted sample the signals need.
+#[derive(Clone, Copy, Debug)]
+struct Tracked {
+    z1: Vector2<f64>,
+    z2: Vector2<f64>,
+    /// `M̂ = M(ξ̂, h)` before this sample's adaptation step.
+    m_hat: Matrix2<f64>,
+    g: [f64; 2],
+    eps_eff: f64,
+    /// Unsaturated command, N.
+    u: [f64; 2],
+    /// Measured motor positions and the reference position, m (for the tracking errors).
+    x_m: [f64; 2],
+    pos_m: f64,
 }
 
 /// The `θ` row's robust-gain cap for one `h`, kept while `h` does not change.
@@ -324,8 +362,8 @@ impl Arscr {
                 h_m: f64::NAN,
                 cap: f64::NAN,
             },
-            lambda: LambdaMemo::EMPTY,
-            sig: Signals::default(),
+            lambda: SharedLambdaMemo::new(LambdaMemo::EMPTY),
+            last: Last::None,
         })
     }
 
@@ -561,6 +599,117 @@ impl LambdaMemo {
     }
 }
 
+/// An `f64` in two `AtomicU32` (Cortex-M4 has no 64-bit atomics), accessed under
+/// [`SharedLambdaMemo`]'s flag.
+#[derive(Debug)]
+struct AtomicF64 {
+    hi: AtomicU32,
+    lo: AtomicU32,
+}
+
+impl AtomicF64 {
+    const fn new(v: f64) -> Self {
+        let b = v.to_bits();
+        Self {
+            hi: AtomicU32::new((b >> 32) as u32),
+            lo: AtomicU32::new(b as u32),
+        }
+    }
+
+    fn load(&self) -> f64 {
+        let hi = u64::from(self.hi.load(Ordering::Relaxed));
+        let lo = u64::from(self.lo.load(Ordering::Relaxed));
+        f64::from_bits((hi << 32) | lo)
+    }
+
+    fn store(&self, v: f64) {
+        let b = v.to_bits();
+        self.hi.store((b >> 32) as u32, Ordering::Relaxed);
+        self.lo.store(b as u32, Ordering::Relaxed);
+    }
+}
+
+/// [`LambdaMemo`] updated from `&self` ([`Controller::signals`]) without `unsafe` and without
+/// losing `Sync`: a try-lock flag guards the fields. Uncontended (always, when one thread reads
+/// the signals) it is the plain memo; a reader that finds it busy computes `λ` from the
+/// Gershgorin start instead (the same value to the tolerance of [`theorem1_lambda`]).
+#[derive(Debug)]
+struct SharedLambdaMemo {
+    busy: AtomicBool,
+    key: [AtomicF64; 3],
+    smin: AtomicF64,
+    lambda: AtomicF64,
+}
+
+impl SharedLambdaMemo {
+    const fn new(m: LambdaMemo) -> Self {
+        Self {
+            busy: AtomicBool::new(false),
+            key: [
+                AtomicF64::new(m.key[0]),
+                AtomicF64::new(m.key[1]),
+                AtomicF64::new(m.key[2]),
+            ],
+            smin: AtomicF64::new(m.smin),
+            lambda: AtomicF64::new(m.lambda),
+        }
+    }
+
+    /// The memo's fields; only with the flag held.
+    fn load(&self) -> LambdaMemo {
+        LambdaMemo {
+            key: [self.key[0].load(), self.key[1].load(), self.key[2].load()],
+            smin: self.smin.load(),
+            lambda: self.lambda.load(),
+        }
+    }
+
+    /// Stores the fields; only with the flag held.
+    fn store(&self, m: &LambdaMemo) {
+        for (a, v) in self.key.iter().zip(m.key) {
+            a.store(v);
+        }
+        self.smin.store(m.smin);
+        self.lambda.store(m.lambda);
+    }
+
+    /// [`LambdaMemo::lambda`] through the shared memo.
+    fn lambda(&self, m: &Matrix2<f64>, k1: [f64; 2], k2: [f64; 2]) -> f64 {
+        if self
+            .busy
+            .compare_exchange(false, true, Ordering::Acquire, Ordering::Relaxed)
+            .is_ok()
+        {
+            let mut memo = self.load();
+            let l = memo.lambda(m, k1, k2);
+            self.store(&memo);
+            self.busy.store(false, Ordering::Release);
+            l
+        } else {
+            let mut cold = LambdaMemo::EMPTY;
+            cold.lambda(m, k1, k2)
+        }
+    }
+}
+
+impl Clone for SharedLambdaMemo {
+    /// A copy of the memo (an empty one if another thread holds it at this instant: the
+    /// clone's next `λ` then starts from the Gershgorin bound).
+    fn clone(&self) -> Self {
+        if self
+            .busy
+            .compare_exchange(false, true, Ordering::Acquire, Ordering::Relaxed)
+            .is_ok()
+        {
+            let m = self.load();
+            self.busy.store(false, Ordering::Release);
+            Self::new(m)
+        } else {
+            Self::new(LambdaMemo::EMPTY)
+        }
+    }
+}
+
 impl Controller for Arscr {
     fn update(&mut self, t_s: f64, m: &Measurement, r: &RefSample) -> Command {
         self.update_with_period(t_s, self.p.ts_s, m, r)
@@ -577,9 +726,7 @@ impl Controller for Arscr {
     ) -> Command {
         if !self.guard.check(t_s, m, r) {
             let u = self.guard.fallback();
-            let mut sig = rejected_signals(u);
-            sig.xi_hat = self.xi_hat;
-            self.sig = sig;
+            self.last = Last::Rejected(u);
             return Command { u_n: u };
         }
         let p = &self.p;
@@ -636,11 +783,9 @@ impl Controller for Arscr {
         let u = design::motor_forces_from_v(lb, v);
         let u_n = limit(&self.limits, u);
         let saturated = u_n != u;
-        // Lyapunov value and λ with the current estimate of M (before this sample's update).
+        // M̂ of this sample (before its adaptation step), for the Lyapunov value and λ, which
+        // `signals()` computes.
         let m_hat = design::mass_matrix(&xi_hat, lb, m.h_m);
-        let lyap = 0.5 * z1.dot(&(m_hat * z1)) + 0.5 * z2.dot(&(m_hat * z2));
-        // λ changes only with M̂ (ξ̂'s masses and h): kept, and warm-started when it moves.
-        let lambda = self.lambda.lambda(&m_hat, k1, k2);
         // Adaptation ξ̂̇ = Proj(Γτ), τ = −Ξ·z2 = −(Ξᵀ)ᵀ·z2.
         if p.adaptation && !(saturated && p.freeze_adaptation_when_saturated) {
             let tau = -(phi.transpose() * z2);
@@ -654,16 +799,16 @@ impl Controller for Arscr {
                 super::clamp_period(period_s, p.ts_s),
             );
         }
-        self.sig = Signals {
-            z1: [z1[0], z1[1]],
-            z2: [z2[0], z2[1]],
-            xi_hat: self.xi_hat,
-            lyapunov: lyap,
-            lambda_per_s: lambda,
-            robust_gain: g,
-            epsilon_eff_w: eps_eff,
-            ..tracking_signals(m, r, u)
-        };
+        self.last = Last::Tracked(Tracked {
+            z1,
+            z2,
+            m_hat,
+            g,
+            eps_eff,
+            u,
+            x_m: m.x_m,
+            pos_m: r.pos_m,
+        });
         self.guard.record_command(u_n);
         Command { u_n }
     }
@@ -673,12 +818,41 @@ impl Controller for Arscr {
         self.guard.reset();
         // The memo of λ warm-starts from its last value: forgotten, so that a run after reset()
         // is bit-identical to a run of a new controller.
-        self.lambda = LambdaMemo::EMPTY;
-        self.sig = Signals::default();
+        self.lambda = SharedLambdaMemo::new(LambdaMemo::EMPTY);
+        self.last = Last::None;
     }
 
+    /// Builds the signals of the last sample, with `V` (29) and Theorem 1's `λ` for that
+    /// sample's `M̂`. `λ` is computed here, not in `update()`: its memo (warm start from the
+    /// last value read) advances only when the signals are read. Read after every `update()`,
+    /// as the simulator does, the values are those `update()` computed before, bit for bit;
+    /// read less often, `λ` still agrees with [`theorem1_lambda`] to the same tolerance
+    /// (the warm start is valid from any earlier `M̂`).
     fn signals(&self) -> Signals {
-        self.sig
+        match &self.last {
+            Last::None => Signals::default(),
+            Last::Rejected(u) => Signals {
+                xi_hat: self.xi_hat,
+                ..rejected_signals(*u)
+            },
+            Last::Tracked(t) => {
+                let (z1, z2, m_hat) = (t.z1, t.z2, t.m_hat);
+                let lyap = 0.5 * z1.dot(&(m_hat * z1)) + 0.5 * z2.dot(&(m_hat * z2));
+                // λ changes only with M̂ (ξ̂'s masses and h): kept, and warm-started when it
+                // moves.
+                let lambda = self.lambda.lambda(&m_hat, self.p.k1_per_s, self.p.k2);
+                Signals {
+                    z1: [z1[0], z1[1]],
+                    z2: [z2[0], z2[1]],
+                    xi_hat: self.xi_hat,
+                    lyapunov: lyap,
+                    lambda_per_s: lambda,
+                    robust_gain: t.g,
+                    epsilon_eff_w: t.eps_eff,
+                    ..tracking_signals_at(t.x_m, t.pos_m, t.u)
+                }
+            }
+        }
     }
 
     fn name(&self) -> &'static str {

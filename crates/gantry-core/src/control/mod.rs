@@ -257,10 +257,16 @@ pub(crate) fn rejected_signals(u_n: [f64; 2]) -> Signals {
 /// The errors every controller reports, as measured: `x_i − x_d`, `e_s = x1 − x2`,
 /// `e_x = (x1 + x2)/2 − x_d`, with the unsaturated command; other fields NaN.
 pub(crate) fn tracking_signals(m: &Measurement, r: &RefSample, u_unsat_n: [f64; 2]) -> Signals {
+    tracking_signals_at(m.x_m, r.pos_m, u_unsat_n)
+}
+
+/// [`tracking_signals`] from the measured positions `x_m` and the reference position `pos_m`, m.
+#[inline]
+pub(crate) fn tracking_signals_at(x_m: [f64; 2], pos_m: f64, u_unsat_n: [f64; 2]) -> Signals {
     Signals {
-        e_m: [m.x_m[0] - r.pos_m, m.x_m[1] - r.pos_m],
-        e_s_m: m.x_m[0] - m.x_m[1],
-        e_x_m: 0.5 * (m.x_m[0] + m.x_m[1]) - r.pos_m,
+        e_m: [x_m[0] - pos_m, x_m[1] - pos_m],
+        e_s_m: x_m[0] - x_m[1],
+        e_x_m: 0.5 * (x_m[0] + x_m[1]) - pos_m,
         u_unsat_n,
         ..Signals::default()
     }

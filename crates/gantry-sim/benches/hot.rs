@@ -1,0 +1,125 @@
+//! A plain loop over one case of `benches/common/mod.rs`, for profilers and for checking that
+//! a speed-up changed no result: `perf record`/`valgrind` run it without criterion's
+//! machinery around it, and it prints
+//!
+//! - the best wall time and the best CPU time (this thread's, from `/proc/thread-self/schedstat`,
+//!   so time the scheduler gave to other processes is not counted) of `RUNS` runs, per run and
+//!   per sample, and the 1-minute load average;
+//! - a 64-bit FNV-1a hash of the bits of every field of every sample of the last run: equal
+//!   hashes before and after a change mean bit-identical logs.
+//!
+//! `cargo bench -p gantry-sim --bench hot -- [CASE] [RUNS] [DURATION_S]`
+//! (defaults: `ideal_s1_arscr`, 10, the case's 20 s).
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use gantry_sim::{simulate_into, Drive, Sample, Sink};
+
+mod common;
+
+/// Hashes every sample's bits (FNV-1a over the 64-bit words) and counts the samples.
+struct Hash {
+    h: u64,
+    n: usize,
+}
+
+impl Hash {
+    fn word(&mut self, v: f64) {
+        for b in v.to_bits().to_le_bytes() {
+            self.h ^= u64::from(b);
+            self.h = self.h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+impl Sink for Hash {
+    fn push(&mut self, s: &Sample) {
+        let head = [
+            s.t,
+            s.x1,
+            s.x2,
+            s.x,
+            s.theta,
+            s.h,
+            s.v1,
+            s.v2,
+            s.x_ref,
+            s.v_ref,
+            s.e_s,
+            s.e_x,
+            s.u1,
+            s.u2,
+            s.x1_meas,
+            s.x2_meas,
+            s.v1_est,
+            s.v2_est,
+            s.u1_unsat,
+            s.u2_unsat,
+            s.d1,
+            s.d2,
+            s.f_h,
+            s.lyapunov,
+            s.lambda,
+            s.epsilon_eff,
+        ];
+        for v in head
+            .into_iter()
+            .chain(s.xi_hat)
+            .chain([s.tool_defl, s.eta_bend, s.eta_tors])
+        {
+            self.word(v);
+        }
+        self.n += 1;
+    }
+}
+
+/// This thread's CPU time so far, s (`/proc/thread-self/schedstat`, first field, ns).
+fn cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or(f64::NAN, |ns| ns as f64 * 1e-9)
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; the other arguments are ours.
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let name = args.first().map_or("ideal_s1_arscr", String::as_str);
+    let runs: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let (mut cfg, mut ctrl) = common::case(name);
+    if let Some(d) = args.get(2).and_then(|s| s.parse().ok()) {
+        cfg.duration_s = d;
+    }
+    let (mut best_wall, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
+    let mut hash = Hash { h: 0, n: 0 };
+    for _ in 0..runs.max(1) {
+        hash = Hash {
+            h: 0xcbf2_9ce4_8422_2325,
+            n: 0,
+        };
+        let (w0, c0) = (Instant::now(), cpu_s());
+        if let Err(e) = simulate_into(black_box(&cfg), Drive::Closed(&mut ctrl), &mut hash) {
+            panic!("the bench run failed: {e}");
+        }
+        best_cpu = best_cpu.min(cpu_s() - c0);
+        best_wall = best_wall.min(w0.elapsed().as_secs_f64());
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let n = hash.n as f64;
+    println!(
+        "{name}: {} s, {} samples, best of {runs}: wall {:.2} ms ({:.0} ns per sample), \
+         CPU {:.2} ms ({:.0} ns per sample); load {}; hash {:016x}",
+        cfg.duration_s,
+        hash.n,
+        best_wall * 1e3,
+        best_wall * 1e9 / n,
+        best_cpu * 1e3,
+        best_cpu * 1e9 / n,
+        load.split_whitespace().next().unwrap_or("?"),
+        hash.h
+    );
+}
