@@ -214,60 +214,146 @@ pub fn generalized_forces(p: &PlantParams, f_n: [f64; 2], f_h_n: f64) -> Vector3
 /// Generalized accelerations of the full nonlinear plant for a state and inputs.
 ///
 /// Never panics: a singular or non-finite system gives non-finite accelerations, which the
-/// caller is expected to detect.
+/// caller is expected to detect. A caller that evaluates the plant many times with the same
+/// parameters (an integrator) builds [`PlantCoeffs`] once and calls
+/// [`PlantCoeffs::accelerations`]: the same numbers, to the bit.
+#[inline]
 pub fn accelerations(p: &PlantParams, s: &PlantState, inp: &PlantInputs) -> PlantAccel {
-    let mut q = s.q;
-    let mut qd = s.qd;
-    let prescribed = match inp.end_effector {
-        EndEffectorInput::Prescribed {
-            h_m,
-            hd_mps,
-            hdd_mps2,
-        } => {
-            q[2] = h_m;
-            qd[2] = hd_mps;
-            Some(hdd_mps2)
+    PlantCoeffs::new(p).accelerations(s, inp)
+}
+
+/// The terms of the plant that depend on its parameters only, computed once (the masses of
+/// `M(q)` without the end-effector's `h`-terms, `2mh`, `kL·L_b²`, the friction width test)
+/// instead of at every evaluation. Each is the same floating-point expression, evaluated in the
+/// same order, as in [`mass_matrix`], [`bias_forces`] and [`friction_n`], so
+/// [`PlantCoeffs::accelerations`] is [`accelerations`] to the bit (`tests/equivalence.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantCoeffs {
+    p: PlantParams,
+    /// `L_b/2`, m.
+    l: f64,
+    /// `M11 = m1 + m2 + mb + mh`, kg.
+    m11: f64,
+    /// `(m2 − m1)·L_b/2`, the `h`-free part of `M12`, kg·m.
+    m12_0: f64,
+    /// `(m1 + m2)(L_b/2)² + J_b`, the `h`-free part of `M22`, kg·m².
+    m22_0: f64,
+    /// `2·mh`, kg.
+    two_mh: f64,
+    /// `kL·L_b²`, N·m.
+    kl_lb2: f64,
+    /// The friction width is finite and > 0 (`tanh` sign), else the exact sign.
+    smooth: bool,
+}
+
+impl PlantCoeffs {
+    /// The coefficients of `p`.
+    #[inline]
+    pub fn new(p: &PlantParams) -> Self {
+        let l = 0.5 * p.lb_m;
+        let w = p.friction_width_mps;
+        Self {
+            p: *p,
+            l,
+            m11: p.m1_kg + p.m2_kg + p.mb_kg + p.mh_kg,
+            m12_0: (p.m2_kg - p.m1_kg) * l,
+            m22_0: (p.m1_kg + p.m2_kg) * l * l + p.jb_kgm2(),
+            two_mh: 2.0 * p.mh_kg,
+            kl_lb2: p.kl_n_per_m * p.lb_m * p.lb_m,
+            smooth: w > 0.0 && w < f64::INFINITY,
         }
-        EndEffectorInput::Force { .. } => None,
-    };
-    let v = motor_from_beam(p.lb_m, qd[0], qd[1]);
-    let fr = friction_n(p, v);
-    let net = [
-        inp.motor_force_n[0] - fr[0] - inp.disturbance_n[0],
-        inp.motor_force_n[1] - fr[1] - inp.disturbance_n[1],
-    ];
-    // One sincos for the mass matrix and the bias forces (the cost of a plant evaluation).
-    let (st, ct) = libm::sincos(q[1]);
-    let m = mass_matrix_sc(p, q[2], st, ct);
-    let c = bias_forces_sc(p, &q, &qd, st, ct);
-    match prescribed {
-        Some(hdd) => {
-            let gq = generalized_forces(p, net, 0.0);
-            // Rows x and θ with ḧ known; row h then gives the constraint force F_h.
-            let a = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
-            let rhs = Vector2::new(gq[0] - c[0] - m[(0, 2)] * hdd, gq[1] - c[1]);
-            let xt = solve2(&a, &rhs);
-            let f_h = m[(2, 0)] * xt[0] + m[(2, 2)] * hdd + c[2];
-            PlantAccel {
-                qdd: Vector3::new(xt[0], xt[1], hdd),
-                end_effector_force_n: f_h,
-                friction_n: fr,
+    }
+
+    /// The parameters these coefficients are of.
+    pub fn params(&self) -> &PlantParams {
+        &self.p
+    }
+
+    /// [`smooth_sign`] with this plant's width (its validity tested once).
+    #[inline(always)]
+    fn sign(&self, v: f64) -> f64 {
+        if self.smooth {
+            libm::tanh(v / self.p.friction_width_mps)
+        } else {
+            smooth_sign(v, 0.0)
+        }
+    }
+
+    /// [`accelerations`] for these parameters.
+    #[inline]
+    pub fn accelerations(&self, s: &PlantState, inp: &PlantInputs) -> PlantAccel {
+        let p = &self.p;
+        let l = self.l;
+        let (theta, mut h) = (s.q[1], s.q[2]);
+        let (xd, thd, mut hd) = (s.qd[0], s.qd[1], s.qd[2]);
+        let prescribed = match inp.end_effector {
+            EndEffectorInput::Prescribed {
+                h_m,
+                hd_mps,
+                hdd_mps2,
+            } => {
+                h = h_m;
+                hd = hd_mps;
+                Some(hdd_mps2)
             }
-        }
-        None => {
-            let f_h = match inp.end_effector {
-                EndEffectorInput::Force { force_n } => force_n,
-                EndEffectorInput::Prescribed { .. } => 0.0,
-            };
-            let gq = generalized_forces(p, net, f_h);
-            let qdd = match m.cholesky() {
-                Some(ch) => ch.solve(&(gq - c)),
-                None => Vector3::repeat(f64::NAN),
-            };
-            PlantAccel {
-                qdd,
-                end_effector_force_n: f_h,
-                friction_n: fr,
+            EndEffectorInput::Force { .. } => None,
+        };
+        let v = [xd - l * thd, xd + l * thd];
+        let fr = [
+            p.viscous_n_s_per_m[0] * v[0] + p.coulomb_n[0] * self.sign(v[0]),
+            p.viscous_n_s_per_m[1] * v[1] + p.coulomb_n[1] * self.sign(v[1]),
+        ];
+        let net = [
+            inp.motor_force_n[0] - fr[0] - inp.disturbance_n[0],
+            inp.motor_force_n[1] - fr[1] - inp.disturbance_n[1],
+        ];
+        // One sincos for the mass matrix and the bias forces (the cost of a plant evaluation).
+        let (st, ct) = libm::sincos(theta);
+        let mh = p.mh_kg;
+        // M(q) (symmetric; M23 = 0, M33 = mh), as mass_matrix_sc.
+        let m12 = self.m12_0 + mh * h * ct;
+        let m13 = mh * st;
+        let m22 = self.m22_0 + mh * h * h;
+        // c(q, q̇), as bias_forces_sc.
+        let (_, one_minus_inv_s) = tensile_terms(theta);
+        let c1 = mh * (2.0 * ct * thd * hd - h * thd * thd * st);
+        let c2 = self.two_mh * h * hd * thd
+            + p.kr_nm_per_rad * theta
+            + self.kl_lb2 * one_minus_inv_s * theta;
+        let c3 = -mh * h * thd * thd;
+        // Q, as generalized_forces.
+        let g1 = net[0] + net[1];
+        let g2 = l * (net[1] - net[0]);
+        match prescribed {
+            Some(hdd) => {
+                // Rows x and θ with ḧ known; row h then gives the constraint force F_h.
+                let a = Matrix2::new(self.m11, m12, m12, m22);
+                let rhs = Vector2::new(g1 - c1 - m13 * hdd, g2 - c2);
+                let xt = solve2(&a, &rhs);
+                let f_h = m13 * xt[0] + mh * hdd + c3;
+                PlantAccel {
+                    qdd: Vector3::new(xt[0], xt[1], hdd),
+                    end_effector_force_n: f_h,
+                    friction_n: fr,
+                }
+            }
+            None => {
+                let f_h = match inp.end_effector {
+                    EndEffectorInput::Force { force_n } => force_n,
+                    EndEffectorInput::Prescribed { .. } => 0.0,
+                };
+                let m = Matrix3::new(self.m11, m12, m13, m12, m22, 0.0, m13, 0.0, mh);
+                let gq = Vector3::new(g1, g2, f_h);
+                let c = Vector3::new(c1, c2, c3);
+                let qdd = match m.cholesky() {
+                    Some(ch) => ch.solve(&(gq - c)),
+                    None => Vector3::repeat(f64::NAN),
+                };
+                PlantAccel {
+                    qdd,
+                    end_effector_force_n: f_h,
+                    friction_n: fr,
+                }
             }
         }
     }

@@ -6,10 +6,7 @@
 //! (`truth::plant`), which keeps the same order of operations.
 
 use gantry_core::control::{Controller, Signals};
-use gantry_core::model::{
-    accelerations, motor_from_beam, EndEffectorInput, PlantInputs, PlantState,
-};
-use gantry_core::params::PlantParams;
+use gantry_core::model::{motor_from_beam, EndEffectorInput, PlantCoeffs, PlantInputs, PlantState};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
@@ -108,8 +105,8 @@ pub(crate) fn end_effector_at(ee: &EndEffectorMotion, t_s: f64) -> EndEffectorIn
 
 /// Flat-state derivative from the plant's accelerations (avoids a second solve).
 #[inline]
-fn derivative(p: &PlantParams, s: &[f64; N_STATE], inp: &PlantInputs) -> ([f64; N_STATE], f64) {
-    let a = accelerations(p, &PlantState::from_array(s), inp);
+fn derivative(pc: &PlantCoeffs, s: &[f64; N_STATE], inp: &PlantInputs) -> ([f64; N_STATE], f64) {
+    let a = pc.accelerations(&PlantState::from_array(s), inp);
     let hd = match inp.end_effector {
         EndEffectorInput::Prescribed { hd_mps, .. } => hd_mps,
         EndEffectorInput::Force { .. } => s[5],
@@ -226,11 +223,21 @@ pub fn simulate_into(
     let mut pending = [0.0; 2];
     let mut fault_rt = crate::faults::FaultRuntime::new();
     let mut held: ([f64; 2], Signals) = ([0.0; 2], Signals::default());
+    // Without faults the hooks are the identity: skipped, and the plant's coefficients are
+    // computed once.
+    let no_faults = cfg.faults.is_empty();
+    let plant_pc = PlantCoeffs::new(&cfg.plant);
 
     for k in 0..=n {
         let t = k as f64 * ts;
         // FAULT HOOK 1: plant parameters (payload loss).
-        let p = cfg.faults.params(t, cfg.plant);
+        let fault_pc;
+        let pc = if no_faults {
+            &plant_pc
+        } else {
+            fault_pc = PlantCoeffs::new(&cfg.faults.params(t, cfg.plant));
+            &fault_pc
+        };
         let ee = end_effector_at(&cfg.end_effector, t);
         // A prescribed h(t) is re-imposed at every sample, so its integration drift never builds up.
         if let EndEffectorInput::Prescribed { h_m, hd_mps, .. } = ee {
@@ -242,10 +249,15 @@ pub fn simulate_into(
         }
         let r = cfg.reference.eval(t);
         // FAULT HOOK 2: measurement after the sensor (encoder faults).
-        let meas = fault_rt.measurement(&cfg.faults, t, ts, sensors.measure(&s, lb));
+        let meas = sensors.measure(&s, lb);
+        let meas = if no_faults {
+            meas
+        } else {
+            fault_rt.measurement(&cfg.faults, t, ts, meas)
+        };
         let (cmd, sig) = match &mut drive {
             // FAULT HOOK 3: sample schedule (a missed sample holds the last command).
-            Drive::Closed(_) if cfg.faults.skips_update(t, ts) => held,
+            Drive::Closed(_) if !no_faults && cfg.faults.skips_update(t, ts) => held,
             Drive::Closed(c) => {
                 let u = c.update(t, &meas, &r).u_n;
                 (u, c.signals())
@@ -272,14 +284,18 @@ pub fn simulate_into(
             sat
         };
         // FAULT HOOK 4: force at the carriages (drive faults, collision).
-        let applied = cfg.faults.command(t, &cfg.limits, applied);
+        let applied = if no_faults {
+            applied
+        } else {
+            cfg.faults.command(t, &cfg.limits, applied)
+        };
         let d = [dist[0].at(t), dist[1].at(t)];
         let inp0 = PlantInputs {
             motor_force_n: applied,
             disturbance_n: d,
             end_effector: ee,
         };
-        let (k1, f_h) = derivative(&p, &s, &inp0);
+        let (k1, f_h) = derivative(pc, &s, &inp0);
         for (v, name) in k1[3..].iter().zip(["xdd", "thetadd", "hdd"]) {
             if !v.is_finite() {
                 return Err(diverged(name, t, *v, f64::INFINITY));
@@ -322,13 +338,20 @@ pub fn simulate_into(
         if k == n {
             break;
         }
+        // The inputs at the last stage time: RK4's two midpoint stages share one time, and a
+        // sub-step's last stage the next one's first, so 5 of the 8 stage times are distinct.
+        let mut stage_t = t.to_bits();
+        let mut stage_inp = inp0;
         let mut f = |tt: f64, y: &[f64; N_STATE]| {
-            let inp = PlantInputs {
-                motor_force_n: applied,
-                disturbance_n: [dist[0].at(tt), dist[1].at(tt)],
-                end_effector: end_effector_at(&cfg.end_effector, tt),
-            };
-            derivative(&p, y, &inp).0
+            if tt.to_bits() != stage_t {
+                stage_t = tt.to_bits();
+                stage_inp = PlantInputs {
+                    motor_force_n: applied,
+                    disturbance_n: [dist[0].at(tt), dist[1].at(tt)],
+                    end_effector: end_effector_at(&cfg.end_effector, tt),
+                };
+            }
+            derivative(pc, y, &stage_inp).0
         };
         let mut k1_j = k1;
         for j in 0..m {
