@@ -133,15 +133,28 @@ pub(crate) fn diverged(signal: &'static str, t_s: f64, value: f64, limit: f64) -
 
 /// Checks the state at a sample against non-finiteness and the sanity limits.
 pub(crate) fn check_state(cfg: &SimConfig, s: &[f64; N_STATE]) -> Option<(&'static str, f64, f64)> {
+    let lb = cfg.plant.lb_m;
+    let sl = &cfg.sanity;
+    // Fast path, every sample: all within limits (a NaN fails every `<=`, an infinity the
+    // finiteness test), tested without branches; only a failing state goes through the named
+    // checks below, which find the same first offender as before.
+    let x = motor_from_beam(lb, s[0], s[1]);
+    let v = motor_from_beam(lb, s[3], s[4]);
+    let finite = s.iter().fold(true, |ok, v| ok & v.is_finite());
+    let within = (x[0].abs() <= sl.max_abs_position_m)
+        & (x[1].abs() <= sl.max_abs_position_m)
+        & (s[1].abs() <= sl.max_abs_skew_m / lb)
+        & (s[2].abs() <= sl.max_abs_h_m)
+        & (v[0].abs() <= sl.max_abs_velocity_mps)
+        & (v[1].abs() <= sl.max_abs_velocity_mps);
+    if finite & within {
+        return None;
+    }
     for (v, name) in s.iter().zip(STATE_NAMES) {
         if !v.is_finite() {
             return Some((name, *v, f64::INFINITY));
         }
     }
-    let lb = cfg.plant.lb_m;
-    let sl = &cfg.sanity;
-    let x = motor_from_beam(lb, s[0], s[1]);
-    let v = motor_from_beam(lb, s[3], s[4]);
     let checks = [
         ("x1", x[0], sl.max_abs_position_m),
         ("x2", x[1], sl.max_abs_position_m),

@@ -311,8 +311,10 @@ enum Last {
 struct Tracked {
     z1: Vector2<f64>,
     z2: Vector2<f64>,
-    /// `M̂ = M(ξ̂, h)` before this sample's adaptation step.
-    m_hat: Matrix2<f64>,
+    /// The masses `(m1, m2, mb, mh)` of `ξ̂` before this sample's adaptation step, kg, and
+    /// `h`, m: `M̂ = M(ξ̂, h)` is built from them when the signals are read.
+    masses: [f64; 4],
+    h_m: f64,
     g: [f64; 2],
     eps_eff: f64,
     /// Unsaturated command, N.
@@ -783,9 +785,9 @@ impl Controller for Arscr {
         let u = design::motor_forces_from_v(lb, v);
         let u_n = limit(&self.limits, u);
         let saturated = u_n != u;
-        // M̂ of this sample (before its adaptation step), for the Lyapunov value and λ, which
-        // `signals()` computes.
-        let m_hat = design::mass_matrix(&xi_hat, lb, m.h_m);
+        // The masses of this sample's ξ̂ (before its adaptation step): `signals()` builds M̂
+        // from them for the Lyapunov value and λ.
+        let masses = [xi_hat[0], xi_hat[1], xi_hat[2], xi_hat[3]];
         // Adaptation ξ̂̇ = Proj(Γτ), τ = −Ξ·z2 = −(Ξᵀ)ᵀ·z2.
         if p.adaptation && !(saturated && p.freeze_adaptation_when_saturated) {
             let tau = -(phi.transpose() * z2);
@@ -802,7 +804,8 @@ impl Controller for Arscr {
         self.last = Last::Tracked(Tracked {
             z1,
             z2,
-            m_hat,
+            masses,
+            h_m: m.h_m,
             g,
             eps_eff,
             u,
@@ -836,7 +839,10 @@ impl Controller for Arscr {
                 ..rejected_signals(*u)
             },
             Last::Tracked(t) => {
-                let (z1, z2, m_hat) = (t.z1, t.z2, t.m_hat);
+                let mut xi = Xi::zeros();
+                xi.as_mut_slice()[..4].copy_from_slice(&t.masses);
+                let m_hat = design::mass_matrix(&xi, self.p.lb_m, t.h_m);
+                let (z1, z2) = (t.z1, t.z2);
                 let lyap = 0.5 * z1.dot(&(m_hat * z1)) + 0.5 * z2.dot(&(m_hat * z2));
                 // λ changes only with M̂ (ξ̂'s masses and h): kept, and warm-started when it
                 // moves.
