@@ -3,10 +3,11 @@
 //! machinery around it, and it prints
 //!
 //! - the best wall time and the best CPU time (this thread's, from `/proc/thread-self/schedstat`,
-//!   so time the scheduler gave to other processes is not counted) of `RUNS` runs, per run and
-//!   per sample, and the 1-minute load average;
-//! - a 64-bit FNV-1a hash of the bits of every field of every sample of the last run: equal
-//!   hashes before and after a change mean bit-identical logs.
+//!   so time the scheduler gave to other processes is not counted) of `RUNS` timed runs, per run
+//!   and per sample, and the 1-minute load average; the timed runs hand their samples to a
+//!   counter (as `benches/runs.rs`' "simulation only");
+//! - a 64-bit FNV-1a hash of the bits of every field of every sample of one more, untimed run:
+//!   equal hashes before and after a change mean bit-identical logs.
 //!
 //! `cargo bench -p gantry-sim --bench hot -- [CASE] [RUNS] [DURATION_S]`
 //! (defaults: `ideal_s1_arscr`, 10, the case's 20 s).
@@ -74,6 +75,16 @@ impl Sink for Hash {
     }
 }
 
+/// Counts the samples (keeps nothing).
+struct Count(usize);
+
+impl Sink for Count {
+    fn push(&mut self, s: &Sample) {
+        black_box(s);
+        self.0 += 1;
+    }
+}
+
 /// This thread's CPU time so far, s (`/proc/thread-self/schedstat`, first field, ns).
 fn cpu_s() -> f64 {
     std::fs::read_to_string("/proc/thread-self/schedstat")
@@ -95,18 +106,21 @@ fn main() {
         cfg.duration_s = d;
     }
     let (mut best_wall, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
-    let mut hash = Hash { h: 0, n: 0 };
-    for _ in 0..runs.max(1) {
-        hash = Hash {
-            h: 0xcbf2_9ce4_8422_2325,
-            n: 0,
-        };
+    for _ in 0..runs {
+        let mut count = Count(0);
         let (w0, c0) = (Instant::now(), cpu_s());
-        if let Err(e) = simulate_into(black_box(&cfg), Drive::Closed(&mut ctrl), &mut hash) {
+        if let Err(e) = simulate_into(black_box(&cfg), Drive::Closed(&mut ctrl), &mut count) {
             panic!("the bench run failed: {e}");
         }
         best_cpu = best_cpu.min(cpu_s() - c0);
         best_wall = best_wall.min(w0.elapsed().as_secs_f64());
+    }
+    let mut hash = Hash {
+        h: 0xcbf2_9ce4_8422_2325,
+        n: 0,
+    };
+    if let Err(e) = simulate_into(&cfg, Drive::Closed(&mut ctrl), &mut hash) {
+        panic!("the bench run failed: {e}");
     }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     let n = hash.n as f64;

@@ -51,8 +51,9 @@
 //! `M̂ = M(ξ̂, h)`, the controller's current estimate of the mass matrix (the true `M` is unknown
 //! to the controller; a test recomputes both with the true `M` from `z1`, `z2`). `Λ2` is
 //! symmetrised: `zᵀΛ2z` only sees its symmetric part. `λ` depends on `M̂` alone (with `K1`,
-//! `K2`), so it is recomputed only when `M̂` changes, by Newton from the last value (Weyl's
-//! bound gives a start left of the new root); it agrees with [`theorem1_lambda`] to 1e-9
+//! `K2`). Only logging needs `V` and `λ`: they are computed when [`Controller::signals`] is
+//! read, not by `update()`; `λ` is recomputed only when `M̂` changes, by Newton from the last
+//! value (Weyl's bound gives a start left of the new root); it agrees with [`theorem1_lambda`] to 1e-9
 //! relative (`tests/equivalence.rs` measures 4e-13). The robust-gain caps, which depend on `h`
 //! only, are likewise kept while `h` does not change.
 //!
@@ -938,6 +939,65 @@ mod tests {
         r_c.update(0.0, &m, &r);
         assert_eq!(r_c.xi_hat(), xi0);
         assert_eq!(r_c.name(), "RSCR");
+    }
+
+    /// `λ` is computed when the signals are read: reading them twice gives the same value,
+    /// reading them only every 97th sample gives the same signals (λ within the tolerance of
+    /// `theorem1_lambda`, everything else to the bit) as reading them every sample, and the
+    /// controller stays `Send + Sync` (the memo is atomics, not a `Cell`).
+    #[test]
+    fn lambda_is_computed_when_signals_are_read_and_agrees_however_often() {
+        fn send_sync<T: Send + Sync>() {}
+        send_sync::<Arscr>();
+        let lim = ForceLimits::default();
+        let mut every = Arscr::new(ArscrParams::bench(), lim).unwrap();
+        let mut sparse = every.clone();
+        let mut lambdas = 0;
+        let mut last = f64::NAN;
+        for k in 0..3000u32 {
+            let t = 2.0 + f64::from(k) * 5e-4;
+            let r = crate::trajectory::Trajectory::S1.eval(t);
+            let e = 5e-6 * libm::sin(37.0 * t);
+            let m = Measurement {
+                x_m: [r.pos_m + e, r.pos_m - e],
+                v_mps: [r.vel_mps + 1e-3, r.vel_mps - 1e-3],
+                h_m: 0.1,
+                hd_mps: 0.0,
+            };
+            assert_eq!(every.update(t, &m, &r), sparse.update(t, &m, &r));
+            let a = every.signals();
+            assert_eq!(
+                a.lambda_per_s.to_bits(),
+                every.signals().lambda_per_s.to_bits()
+            );
+            if a.lambda_per_s.to_bits() != last.to_bits() {
+                lambdas += 1;
+                last = a.lambda_per_s;
+            }
+            if k % 97 == 0 {
+                let b = sparse.signals();
+                let rel = (b.lambda_per_s - a.lambda_per_s).abs() / a.lambda_per_s.abs();
+                assert!(
+                    rel <= 1e-9,
+                    "sample {k}: λ {} vs {}",
+                    b.lambda_per_s,
+                    a.lambda_per_s
+                );
+                assert_eq!(
+                    Signals {
+                        lambda_per_s: 0.0,
+                        ..b
+                    },
+                    Signals {
+                        lambda_per_s: 0.0,
+                        ..a
+                    },
+                    "sample {k}"
+                );
+            }
+        }
+        // The masses adapt, so λ moved: the memo was exercised, not just returned.
+        assert!(lambdas > 100, "λ took {lambdas} values");
     }
 
     #[test]
