@@ -523,9 +523,35 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
         tiny_skia::Transform::identity(),
         &mut pixmap.as_mut(),
     );
-    pixmap
-        .encode_png()
-        .map_err(|e| anyhow!("encoding the PNG: {e}"))
+    encode_png(&pixmap).map_err(|e| anyhow!("encoding the PNG: {e}"))
+}
+
+/// Encodes an opaque pixmap as an 8-bit RGB PNG with the `png` crate's fast setting
+/// (fdeflate, adaptive filter): several times faster than tiny-skia's default-compression RGBA
+/// encoder, for files about a quarter larger (docs/PERFORMANCE.md). The figures are drawn on a
+/// white background, so every pixel is opaque and no alpha channel is needed; a translucent
+/// pixel (not produced here) is composited onto white.
+pub fn encode_png(pixmap: &resvg::tiny_skia::Pixmap) -> Result<Vec<u8>> {
+    let mut rgb = Vec::with_capacity(pixmap.pixels().len() * 3);
+    for p in pixmap.pixels() {
+        let c = p.demultiply();
+        let a = u16::from(c.alpha());
+        // Over white: c·a + 255·(1 − a), exact for a = 255.
+        let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
+        rgb.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
+    }
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, pixmap.width(), pixmap.height());
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        }
+        let mut w = enc.write_header()?;
+        w.write_image_data(&rgb)?;
+        w.finish()?;
+    }
+    Ok(out)
 }
 
 fn valid_range(r: Option<(f64, f64)>) -> Option<(f64, f64)> {
