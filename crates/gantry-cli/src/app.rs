@@ -307,7 +307,10 @@ pub fn render_all(
             pb.set_message(format!("figure {}", f.name));
             let svg = f.to_svg()?;
             dir.write(format!("figures/{}.svg", f.name), &svg)?;
-            dir.with_file(format!("figures/{}.png", f.name), |png| f.write_png(png))?;
+            // The PNG from the same SVG text (not drawn a second time).
+            dir.with_file(format!("figures/{}.png", f.name), |png| {
+                crate::plot::write_png_file(&svg, png).map_err(|e| anyhow!("{}: {e}", f.name))
+            })?;
             pb.inc(1);
             Ok(RenderedFigure {
                 title: f.title.clone(),

@@ -330,8 +330,12 @@ pub fn paper(opt: &RunOptions, args: &PaperArgs) -> Result<(), CliError> {
                         r
                     } else {
                         let rel = format!("logs/{}", pr.scenario.name);
-                        app::run_logged(&dir, Some(&rel), &pr.scenario, opt.log_format)
-                            .map_err(|e| format!("{e:#}"))??
+                        let mut r = app::run_logged(&dir, Some(&rel), &pr.scenario, opt.log_format)
+                            .map_err(|e| format!("{e:#}"))??;
+                        // The figures read the trace; the thinned rows it was built from
+                        // (1.2 MB a run) are not needed again.
+                        r.log.samples = Vec::new();
+                        r
                     };
                     pb.inc(1);
                     Ok(Some(r))

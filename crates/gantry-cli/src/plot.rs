@@ -440,7 +440,7 @@ impl Figure {
             root.present()
                 .map_err(|e| anyhow!("SVG rendering failed: {e}"))?;
         }
-        Ok((s, layout))
+        Ok((merge_polylines(&s), layout))
     }
 
     /// Renders to PNG bytes: the SVG of [`Figure::to_svg`] rasterised by [`svg_to_png`].
@@ -450,8 +450,7 @@ impl Figure {
 
     /// Renders to a PNG file (see [`Figure::to_png`]).
     pub fn write_png(&self, path: &std::path::Path) -> Result<()> {
-        let png = self.to_png()?;
-        std::fs::write(path, png).map_err(|e| anyhow!("writing {}: {e}", path.display()))
+        write_png_file(&self.to_svg()?, path).map_err(|e| anyhow!("{}: {e}", self.name))
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Vec<PanelLayout>> {
@@ -498,6 +497,32 @@ impl Figure {
 /// Rasterises an SVG document to PNG bytes with resvg: anti-aliased, its `sans-serif` text set
 /// in the embedded DejaVu Sans (no system font is looked up).
 pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    svg_to_png_into(svg, &mut out)?;
+    Ok(out)
+}
+
+/// [`svg_to_png`] written to `out` as it is encoded: the parsed SVG is dropped once it is drawn,
+/// and the PNG rows are converted and compressed one at a time, so the image is the only large
+/// buffer held (a figure's peak memory is its pixmap plus its SVG DOM, not also two copies of
+/// the image).
+pub fn svg_to_png_into<W: std::io::Write>(svg: &str, out: W) -> Result<()> {
+    let pixmap = rasterise(svg)?;
+    encode_png(&pixmap, out).map_err(|e| anyhow!("encoding the PNG: {e}"))
+}
+
+/// Rasterises `svg` into a PNG file at `path` (streamed through a buffer, see
+/// [`svg_to_png_into`]).
+pub fn write_png_file(svg: &str, path: &std::path::Path) -> Result<()> {
+    use std::io::Write as _;
+    let cannot = |e: &dyn std::fmt::Display| anyhow!("writing {}: {e}", path.display());
+    let f = std::fs::File::create(path).map_err(|e| cannot(&e))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
+    svg_to_png_into(svg, &mut w)?;
+    w.flush().map_err(|e| cannot(&e))
+}
+
+fn rasterise(svg: &str) -> Result<resvg::tiny_skia::Pixmap> {
     use resvg::{tiny_skia, usvg};
     let mut opt = usvg::Options {
         font_family: "DejaVu Sans".into(),
@@ -523,35 +548,40 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
         tiny_skia::Transform::identity(),
         &mut pixmap.as_mut(),
     );
-    encode_png(&pixmap).map_err(|e| anyhow!("encoding the PNG: {e}"))
+    Ok(pixmap)
 }
 
-/// Encodes an opaque pixmap as an 8-bit RGB PNG with the `png` crate's fast setting
-/// (fdeflate, adaptive filter): several times faster than tiny-skia's default-compression RGBA
-/// encoder, for files about a quarter larger (docs/PERFORMANCE.md). The figures are drawn on a
-/// white background, so every pixel is opaque and no alpha channel is needed; a translucent
+/// Encodes a pixmap as an 8-bit RGB PNG into `out`, row by row, with the `png` crate's fast
+/// setting (fdeflate): much cheaper than tiny-skia's default-compression RGBA encoder (miniz),
+/// for files about 2.3 times larger (measured in docs/PERFORMANCE.md). The figures are drawn on
+/// a white background, so every pixel is opaque and no alpha channel is needed; a translucent
 /// pixel (not produced here) is composited onto white.
-pub fn encode_png(pixmap: &resvg::tiny_skia::Pixmap) -> Result<Vec<u8>> {
-    let mut rgb = Vec::with_capacity(pixmap.pixels().len() * 3);
-    for p in pixmap.pixels() {
-        let c = p.demultiply();
-        let a = u16::from(c.alpha());
-        // Over white: c·a + 255·(1 − a), exact for a = 255.
-        let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
-        rgb.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
-    }
-    let mut out = Vec::new();
+pub fn encode_png<W: std::io::Write>(pixmap: &resvg::tiny_skia::Pixmap, out: W) -> Result<()> {
+    use std::io::Write as _;
+    let width = pixmap.width() as usize;
+    let mut enc = png::Encoder::new(out, pixmap.width(), pixmap.height());
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    let mut w = enc.write_header()?;
     {
-        let mut enc = png::Encoder::new(&mut out, pixmap.width(), pixmap.height());
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Fast);
+        let mut rows = w.stream_writer()?;
+        let mut row = Vec::with_capacity(width * 3);
+        for line in pixmap.pixels().chunks(width.max(1)) {
+            row.clear();
+            for p in line {
+                let c = p.demultiply();
+                let a = u16::from(c.alpha());
+                // Over white: c·a + 255·(1 − a), exact for a = 255.
+                let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
+                row.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
+            }
+            rows.write_all(&row)?;
         }
-        let mut w = enc.write_header()?;
-        w.write_image_data(&rgb)?;
-        w.finish()?;
+        rows.finish()?;
     }
-    Ok(out)
+    w.finish()?;
+    Ok(())
 }
 
 fn valid_range(r: Option<(f64, f64)>) -> Option<(f64, f64)> {
@@ -853,6 +883,13 @@ where
             .map(|&(x, y)| (x, y * k))
             .filter(|(x, y)| x.is_finite() && y.is_finite() && (!p.log_y || *y > 0.0))
             .collect();
+        // Only the points that change the drawn polyline at the panel's resolution (see
+        // `pixel_thin`): the SVG and its PNG hold a few points per pixel column at most.
+        let px: Vec<(i32, i32)> = pts.iter().map(|p| chart.backend_coord(p)).collect();
+        let pts: Vec<(f64, f64)> = pixel_thin(&px, s.dash == Dash::Solid)
+            .into_iter()
+            .map(|i| pts[i])
+            .collect();
         let style = stroke(s.color, s.width);
         match s.dash {
             Dash::Solid => chart
@@ -870,6 +907,118 @@ where
         x1: xs.end,
         y1: ys.end,
     })
+}
+
+/// The indices of the points of a polyline (given in the backend's pixels) that draw the same
+/// picture: consecutive repeats of a pixel and middle points of straight runs (same direction)
+/// are dropped, which leaves the drawn geometry, and so a dash pattern along it, unchanged;
+/// for a `solid` line, each run of points in one pixel column is further reduced to its first,
+/// lowest, highest and last point (in their order), which covers the same pixels — the
+/// envelope of a noisy signal survives to the pixel, while a 40 000-sample log no longer puts
+/// dozens of points in every column.
+pub fn pixel_thin(px: &[(i32, i32)], solid: bool) -> Vec<usize> {
+    let mut cand: Vec<usize> = Vec::with_capacity(px.len().min(4096));
+    let mut i = 0;
+    while i < px.len() {
+        let x = px[i].0;
+        let mut j = i;
+        let (mut lo, mut hi) = (i, i);
+        while j < px.len() && px[j].0 == x {
+            if px[j].1 < px[lo].1 {
+                lo = j;
+            }
+            if px[j].1 > px[hi].1 {
+                hi = j;
+            }
+            j += 1;
+            if !solid {
+                break;
+            }
+        }
+        let last = j - 1;
+        let mut keep = [i, lo, hi, last];
+        keep.sort_unstable();
+        for k in keep {
+            if cand.last() != Some(&k) {
+                cand.push(k);
+            }
+        }
+        i = j;
+    }
+    let mut out: Vec<usize> = Vec::with_capacity(cand.len());
+    for k in cand {
+        if out.last().is_some_and(|&l| px[l] == px[k]) {
+            continue;
+        }
+        // Drop the previous kept point when it lies on the segment from the one before it to
+        // this one, in the same direction (a straight run: no visible vertex there).
+        if let [.., a, b] = out[..] {
+            let (ax, ay) = (i64::from(px[a].0), i64::from(px[a].1));
+            let (bx, by) = (i64::from(px[b].0), i64::from(px[b].1));
+            let (cx, cy) = (i64::from(px[k].0), i64::from(px[k].1));
+            let (ux, uy, vx, vy) = (bx - ax, by - ay, cx - bx, cy - by);
+            if ux * vy - uy * vx == 0 && ux * vx + uy * vy > 0 {
+                out.pop();
+            }
+        }
+        out.push(k);
+    }
+    out
+}
+
+/// Fewest consecutive same-style `<polyline>` elements [`merge_polylines`] joins: the dashes
+/// of a curve, not the few pieces of a legend swatch.
+const MERGE_MIN: usize = 16;
+
+/// `(style attributes, points)` of a plotters `<polyline fill="none" …/>` line.
+fn split_polyline(line: &str) -> Option<(&str, &str)> {
+    let body = line
+        .strip_prefix("<polyline fill=\"none\" ")?
+        .strip_suffix("\"/>")?;
+    let at = body.find(" points=\"")?;
+    Some((&body[..at], &body[at + " points=\"".len()..]))
+}
+
+/// Joins each run of at least [`MERGE_MIN`] consecutive `<polyline>` elements of one style
+/// (plotters writes every dash of a dashed curve as its own element) into one `<path>` with a
+/// subpath per polyline: the same strokes, so the same picture, in a fraction of the text and
+/// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands).
+pub fn merge_polylines(svg: &str) -> String {
+    let mut out = String::with_capacity(svg.len());
+    let lines: Vec<&str> = svg.split_inclusive('\n').collect();
+    let mut i = 0;
+    while i < lines.len() {
+        let Some((style, _)) = split_polyline(lines[i].trim_end_matches('\n')) else {
+            out.push_str(lines[i]);
+            i += 1;
+            continue;
+        };
+        let mut j = i + 1;
+        while j < lines.len()
+            && split_polyline(lines[j].trim_end_matches('\n')).is_some_and(|(s, _)| s == style)
+        {
+            j += 1;
+        }
+        if j - i < MERGE_MIN {
+            lines[i..j].iter().for_each(|l| out.push_str(l));
+        } else {
+            out.push_str("<path fill=\"none\" ");
+            out.push_str(style);
+            out.push_str(" d=\"");
+            for l in &lines[i..j] {
+                if let Some((_, pts)) = split_polyline(l.trim_end_matches('\n')) {
+                    let pts = pts.trim();
+                    if !pts.is_empty() {
+                        out.push('M');
+                        out.push_str(pts);
+                    }
+                }
+            }
+            out.push_str("\"/>\n");
+        }
+        i = j;
+    }
+    out
 }
 
 /// Reduces `(x, y)` to at most about `2·buckets` points: for each of `buckets` equal slices of
