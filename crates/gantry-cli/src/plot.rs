@@ -431,6 +431,12 @@ impl Figure {
 
     /// Renders to an SVG document and reports where each panel's parts were drawn.
     pub fn to_svg_with_layout(&self) -> Result<(String, Vec<PanelLayout>)> {
+        let (s, layout) = self.to_svg_unmerged()?;
+        Ok((merge_polylines(&s), layout))
+    }
+
+    /// The SVG as plotters writes it, every dash its own element.
+    fn to_svg_unmerged(&self) -> Result<(String, Vec<PanelLayout>)> {
         register_fonts();
         let mut s = String::new();
         let layout;
@@ -440,7 +446,7 @@ impl Figure {
             root.present()
                 .map_err(|e| anyhow!("SVG rendering failed: {e}"))?;
         }
-        Ok((merge_polylines(&s), layout))
+        Ok((s, layout))
     }
 
     /// Renders to PNG bytes: the SVG of [`Figure::to_svg`] rasterised by [`svg_to_png`].
@@ -1114,6 +1120,119 @@ mod tests {
         assert!(d.len() <= 1600);
         assert!(d.iter().any(|p| p.1 == 42.0));
         assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
+    }
+
+    /// A deterministic noisy signal (a force with sensor noise, as on the realistic bench).
+    fn noisy(n: usize) -> Vec<(f64, f64)> {
+        let mut z: u64 = 0x9e37_79b9_7f4a_7c15;
+        (0..n)
+            .map(|i| {
+                z = z.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                let r = (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                let t = i as f64 * 5e-4;
+                (t, 300.0 * (t * 3.0).sin() + 150.0 * r)
+            })
+            .collect()
+    }
+
+    /// A polyline stroked by tiny-skia (anti-aliased, as resvg draws it), on white.
+    fn stroked(px: &[(i32, i32)], width: f32) -> resvg::tiny_skia::Pixmap {
+        use resvg::tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
+        let mut pm = Pixmap::new(700, 300).unwrap();
+        pm.fill(resvg::tiny_skia::Color::WHITE);
+        let mut pb = PathBuilder::new();
+        pb.move_to(px[0].0 as f32, px[0].1 as f32);
+        for p in &px[1..] {
+            pb.line_to(p.0 as f32, p.1 as f32);
+        }
+        let path = pb.finish().unwrap();
+        let mut paint = Paint::default();
+        paint.set_color_rgba8(31, 119, 180, 255);
+        let st = Stroke {
+            width,
+            ..Stroke::default()
+        };
+        pm.stroke_path(&path, &paint, &st, Transform::identity(), None);
+        pm
+    }
+
+    /// Pixels whose colour differs by more than a quarter of the range.
+    fn differing(a: &resvg::tiny_skia::Pixmap, b: &resvg::tiny_skia::Pixmap) -> usize {
+        a.pixels()
+            .iter()
+            .zip(b.pixels())
+            .filter(|(p, q)| {
+                let d = |x: u8, y: u8| x.abs_diff(y);
+                d(p.red(), q.red())
+                    .max(d(p.green(), q.green()))
+                    .max(d(p.blue(), q.blue()))
+                    > 64
+            })
+            .count()
+    }
+
+    #[test]
+    fn pixel_thinning_keeps_what_a_line_covers() {
+        // 40 000 noisy samples over 650 px columns and 250 px rows.
+        let px: Vec<(i32, i32)> = noisy(40_000)
+            .iter()
+            .map(|&(t, y)| ((t * 32.5) as i32, (125.0 - y * 0.25) as i32))
+            .collect();
+        let keep = pixel_thin(&px, true);
+        let thin: Vec<(i32, i32)> = keep.iter().map(|&i| px[i]).collect();
+        assert!(keep.windows(2).all(|w| w[0] < w[1]));
+        assert!(thin.len() <= 4 * 651, "{}", thin.len());
+        // The same picture (up to a few pixels where line joins differ), at 1 and 2 px.
+        for w in [1.0, 2.0] {
+            let (a, b) = (stroked(&px, w), stroked(&thin, w));
+            let n = differing(&a, &b);
+            assert!(n * 1000 < a.pixels().len(), "width {w}: {n} pixels differ");
+        }
+        // A dashed line keeps its geometry: the same path length, the same corners.
+        let len = |p: &[(i32, i32)]| -> f64 {
+            p.windows(2)
+                .map(|w| f64::from(w[1].0 - w[0].0).hypot(f64::from(w[1].1 - w[0].1)))
+                .sum()
+        };
+        let dashed: Vec<(i32, i32)> = pixel_thin(&px, false).iter().map(|&i| px[i]).collect();
+        assert!((len(&dashed) - len(&px)).abs() < 1e-6 * len(&px));
+        // A straight line needs its two ends only; repeats go.
+        let line: Vec<(i32, i32)> = (0..100).map(|i| (i / 3, 2 * (i / 3))).collect();
+        assert_eq!(pixel_thin(&line, true), vec![0, 99]);
+        assert_eq!(pixel_thin(&[], true), Vec::<usize>::new());
+        assert_eq!(pixel_thin(&[(1, 1)], false), vec![0]);
+    }
+
+    #[test]
+    fn merged_dash_polylines_draw_the_same_picture() {
+        let fig = Figure::new(
+            "m",
+            "dashes",
+            vec![Panel::new("f", "t (s)", "force (N)")
+                .x_fixed(0.0, 2.0)
+                .with(Series::dashed("u2", ORANGE, noisy(4000)))
+                .with(Series::line("u1", BLUE, noisy(4000)))],
+            1,
+            (600, 300),
+        );
+        let (raw, _) = fig.to_svg_unmerged().unwrap();
+        let merged = fig.to_svg().unwrap();
+        let count = |s: &str| s.matches("<polyline").count();
+        assert!(count(&raw) > 500, "{}", count(&raw));
+        assert!(count(&merged) < 100, "{}", count(&merged));
+        assert!(
+            merged.len() < raw.len() / 2,
+            "{} vs {}",
+            merged.len(),
+            raw.len()
+        );
+        let decode =
+            |svg: &str| resvg::tiny_skia::Pixmap::decode_png(&svg_to_png(svg).unwrap()).unwrap();
+        let (a, b) = (decode(&raw), decode(&merged));
+        assert_eq!((a.width(), a.height()), (b.width(), b.height()));
+        // Anti-aliasing may differ where dashes overlap (one path instead of two strokes).
+        let differ = differing(&a, &b);
+        assert!(differ * 1000 < a.pixels().len(), "{differ} pixels differ");
     }
 
     #[test]

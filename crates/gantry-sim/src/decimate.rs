@@ -32,6 +32,9 @@ pub struct Decimator {
     planned: u64,
     k: u64,
     current: u64,
+    /// First sample number of the next bucket (`u64::MAX`: the current one is the last), so
+    /// the bucket formula is evaluated once per bucket, not once per sample.
+    next_start: u64,
     bucket: Option<Box<Bucket>>,
     out: SimLog,
 }
@@ -44,12 +47,14 @@ impl Decimator {
             planned: 0,
             k: 0,
             current: 0,
+            next_start: 0,
             bucket: None,
             out: SimLog::default(),
         }
     }
 
-    fn bucket_of(&self, k: u64) -> u64 {
+    /// The bucket of sample `k`.
+    pub fn bucket_of(&self, k: u64) -> u64 {
         // Sample 0 is a bucket of its own (V(0), the initial errors are kept exactly).
         if k == 0 || self.planned <= 1 {
             return 0;
@@ -57,6 +62,25 @@ impl Decimator {
         let b = self.buckets as u128;
         let idx = (u128::from(k - 1) * b) / u128::from(self.planned - 1);
         1 + idx.min(b - 1) as u64
+    }
+
+    /// The first sample number after `k` whose bucket differs from `bucket_of(k)`, `u64::MAX`
+    /// when there is none: the smallest `k'` with `(k' − 1)·B ≥ (idx + 1)·(P − 1)`.
+    pub fn next_bucket_start(&self, k: u64) -> u64 {
+        if self.planned <= 1 {
+            return u64::MAX;
+        }
+        if k == 0 {
+            return 1;
+        }
+        let idx = self.bucket_of(k) - 1;
+        let b = self.buckets as u128;
+        if u128::from(idx) + 1 >= b {
+            return u64::MAX;
+        }
+        let num = (u128::from(idx) + 1) * u128::from(self.planned - 1);
+        let start = 1 + num.div_ceil(b);
+        u64::try_from(start).unwrap_or(u64::MAX)
     }
 
     fn flush(&mut self) {
@@ -99,12 +123,15 @@ impl Sink for Decimator {
     }
 
     fn push(&mut self, s: &Sample) {
-        let b = self.bucket_of(self.k);
-        self.k += 1;
-        if b != self.current {
-            self.flush();
-            self.current = b;
+        if self.k >= self.next_start {
+            let b = self.bucket_of(self.k);
+            self.next_start = self.next_bucket_start(self.k);
+            if b != self.current {
+                self.flush();
+                self.current = b;
+            }
         }
+        self.k += 1;
         let v = s.values();
         match self.bucket.as_deref_mut() {
             None => {

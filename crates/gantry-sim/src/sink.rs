@@ -115,7 +115,8 @@ pub struct Every<S> {
     /// The sink fed with the kept samples.
     pub inner: S,
     every: u64,
-    k: u64,
+    /// Samples to skip before the next kept one (a countdown: no division per sample).
+    skip: u64,
 }
 
 impl<S> Every<S> {
@@ -124,14 +125,14 @@ impl<S> Every<S> {
         Self {
             inner,
             every: every.max(1),
-            k: 0,
+            skip: 0,
         }
     }
 }
 
 impl<S: Sink> Sink for Every<S> {
     fn start(&mut self, info: &RunInfo) {
-        self.k = 0;
+        self.skip = 0;
         let kept = info.planned_samples.div_ceil(self.every);
         self.inner.start(&RunInfo {
             planned_samples: kept,
@@ -140,9 +141,11 @@ impl<S: Sink> Sink for Every<S> {
     }
 
     fn push(&mut self, s: &Sample) {
-        if self.k % self.every == 0 {
+        if self.skip == 0 {
             self.inner.push(s);
+            self.skip = self.every - 1;
+        } else {
+            self.skip -= 1;
         }
-        self.k += 1;
     }
 }

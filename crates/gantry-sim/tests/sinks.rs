@@ -304,3 +304,33 @@ fn decimator_keeps_every_columns_extremes_in_few_rows() {
         );
     }
 }
+
+/// `Decimator::push` evaluates the bucket formula only at bucket starts: the start it predicts
+/// must be exactly where the per-sample formula changes bucket (so the thinned rows are the
+/// ones the per-sample evaluation gave, bit for bit), including after the planned count.
+#[test]
+fn decimator_bucket_starts_are_where_the_bucket_formula_changes() {
+    use gantry_sim::RunInfo;
+    for planned in [0_u64, 1, 2, 3, 7, 100, 101, 1999, 4001, 40_001] {
+        for buckets in [1_usize, 2, 3, 10, 2000] {
+            let mut d = Decimator::new(buckets);
+            d.start(&RunInfo {
+                ts_s: 1e-3,
+                controller: "t",
+                planned_samples: planned,
+            });
+            let end = 2 * planned + 10;
+            let mut k = 0;
+            while k < end {
+                let b = d.bucket_of(k);
+                let next = d.next_bucket_start(k);
+                let brute = (k + 1..=end).find(|&j| d.bucket_of(j) != b);
+                match brute {
+                    Some(j) => assert_eq!(next, j, "P {planned} B {buckets} k {k}"),
+                    None => assert!(next > end, "P {planned} B {buckets} k {k}: {next}"),
+                }
+                k = next.min(end);
+            }
+        }
+    }
+}
