@@ -990,39 +990,40 @@ fn split_polyline(line: &str) -> Option<(&str, &str)> {
 /// subpath per polyline: the same strokes, so the same picture, in a fraction of the text and
 /// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands).
 pub fn merge_polylines(svg: &str) -> String {
-    let mut out = String::with_capacity(svg.len());
-    let lines: Vec<&str> = svg.split_inclusive('\n').collect();
-    let mut i = 0;
-    while i < lines.len() {
-        let Some((style, _)) = split_polyline(lines[i].trim_end_matches('\n')) else {
-            out.push_str(lines[i]);
-            i += 1;
+    // Lines are read lazily and the output grows as needed: the input can be several MB (a
+    // noisy dashed curve), the output is a fraction of it.
+    let mut out = String::with_capacity(svg.len().min(1 << 20));
+    let mut lines = svg.split_inclusive('\n').peekable();
+    let mut run: Vec<&str> = Vec::new();
+    while let Some(line) = lines.next() {
+        let Some((style, _)) = split_polyline(line.trim_end_matches('\n')) else {
+            out.push_str(line);
             continue;
         };
-        let mut j = i + 1;
-        while j < lines.len()
-            && split_polyline(lines[j].trim_end_matches('\n')).is_some_and(|(s, _)| s == style)
-        {
-            j += 1;
+        run.clear();
+        run.push(line);
+        while let Some(next) = lines.next_if(|l| {
+            split_polyline(l.trim_end_matches('\n')).is_some_and(|(s, _)| s == style)
+        }) {
+            run.push(next);
         }
-        if j - i < MERGE_MIN {
-            lines[i..j].iter().for_each(|l| out.push_str(l));
-        } else {
-            out.push_str("<path fill=\"none\" ");
-            out.push_str(style);
-            out.push_str(" d=\"");
-            for l in &lines[i..j] {
-                if let Some((_, pts)) = split_polyline(l.trim_end_matches('\n')) {
-                    let pts = pts.trim();
-                    if !pts.is_empty() {
-                        out.push('M');
-                        out.push_str(pts);
-                    }
+        if run.len() < MERGE_MIN {
+            run.iter().for_each(|l| out.push_str(l));
+            continue;
+        }
+        out.push_str("<path fill=\"none\" ");
+        out.push_str(style);
+        out.push_str(" d=\"");
+        for l in &run {
+            if let Some((_, pts)) = split_polyline(l.trim_end_matches('\n')) {
+                let pts = pts.trim();
+                if !pts.is_empty() {
+                    out.push('M');
+                    out.push_str(pts);
                 }
             }
-            out.push_str("\"/>\n");
         }
-        i = j;
+        out.push_str("\"/>\n");
     }
     out
 }
