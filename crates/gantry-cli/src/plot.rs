@@ -974,7 +974,7 @@ pub fn pixel_thin(px: &[(i32, i32)], solid: bool) -> Vec<usize> {
 
 /// Fewest consecutive same-style `<polyline>` elements [`merge_polylines`] joins: the dashes
 /// of a curve, not the few pieces of a legend swatch.
-const MERGE_MIN: usize = 16;
+pub const MERGE_MIN: usize = 16;
 
 /// `(style attributes, points)` of a plotters `<polyline fill="none" …/>` line.
 fn split_polyline(line: &str) -> Option<(&str, &str)> {
