@@ -442,6 +442,12 @@ impl Figure {
 
     /// Renders to an SVG document and reports where each panel's parts were drawn.
     pub fn to_svg_with_layout(&self) -> Result<(String, Vec<PanelLayout>)> {
+        let (s, layout) = self.to_svg_unmerged()?;
+        Ok((merge_polylines(&s), layout))
+    }
+
+    /// The SVG as plotters writes it, every dash its own element.
+    fn to_svg_unmerged(&self) -> Result<(String, Vec<PanelLayout>)> {
         register_fonts();
         let mut s = String::new();
         let layout;
@@ -461,8 +467,7 @@ impl Figure {
 
     /// Renders to a PNG file (see [`Figure::to_png`]).
     pub fn write_png(&self, path: &std::path::Path) -> Result<()> {
-        let png = self.to_png()?;
-        std::fs::write(path, png).map_err(|e| anyhow!("writing {}: {e}", path.display()))
+        write_png_file(&self.to_svg()?, path).map_err(|e| anyhow!("{}: {e}", self.name))
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Vec<PanelLayout>> {
@@ -509,6 +514,32 @@ impl Figure {
 /// Rasterises an SVG document to PNG bytes with resvg: anti-aliased, its `sans-serif` text set
 /// in the embedded DejaVu Sans (no system font is looked up).
 pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    svg_to_png_into(svg, &mut out)?;
+    Ok(out)
+}
+
+/// [`svg_to_png`] written to `out` as it is encoded: the parsed SVG is dropped once it is drawn,
+/// and the PNG rows are converted and compressed one at a time, so the image is the only large
+/// buffer held (a figure's peak memory is its pixmap plus its SVG DOM, not also two copies of
+/// the image).
+pub fn svg_to_png_into<W: std::io::Write>(svg: &str, out: W) -> Result<()> {
+    let pixmap = rasterise(svg)?;
+    encode_png(&pixmap, out).map_err(|e| anyhow!("encoding the PNG: {e}"))
+}
+
+/// Rasterises `svg` into a PNG file at `path` (streamed through a buffer, see
+/// [`svg_to_png_into`]).
+pub fn write_png_file(svg: &str, path: &std::path::Path) -> Result<()> {
+    use std::io::Write as _;
+    let cannot = |e: &dyn std::fmt::Display| anyhow!("writing {}: {e}", path.display());
+    let f = std::fs::File::create(path).map_err(|e| cannot(&e))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
+    svg_to_png_into(svg, &mut w)?;
+    w.flush().map_err(|e| cannot(&e))
+}
+
+fn rasterise(svg: &str) -> Result<resvg::tiny_skia::Pixmap> {
     use resvg::{tiny_skia, usvg};
     let mut opt = usvg::Options {
         font_family: "DejaVu Sans".into(),
@@ -534,9 +565,40 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
         tiny_skia::Transform::identity(),
         &mut pixmap.as_mut(),
     );
-    pixmap
-        .encode_png()
-        .map_err(|e| anyhow!("encoding the PNG: {e}"))
+    Ok(pixmap)
+}
+
+/// Encodes a pixmap as an 8-bit RGB PNG into `out`, row by row, with the `png` crate's fast
+/// setting (fdeflate): much cheaper than tiny-skia's default-compression RGBA encoder (miniz),
+/// for files about 2.3 times larger (measured in docs/PERFORMANCE.md). The figures are drawn on
+/// a white background, so every pixel is opaque and no alpha channel is needed; a translucent
+/// pixel (not produced here) is composited onto white.
+pub fn encode_png<W: std::io::Write>(pixmap: &resvg::tiny_skia::Pixmap, out: W) -> Result<()> {
+    use std::io::Write as _;
+    let width = pixmap.width() as usize;
+    let mut enc = png::Encoder::new(out, pixmap.width(), pixmap.height());
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    let mut w = enc.write_header()?;
+    {
+        let mut rows = w.stream_writer()?;
+        let mut row = Vec::with_capacity(width * 3);
+        for line in pixmap.pixels().chunks(width.max(1)) {
+            row.clear();
+            for p in line {
+                let c = p.demultiply();
+                let a = u16::from(c.alpha());
+                // Over white: c·a + 255·(1 − a), exact for a = 255.
+                let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
+                row.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
+            }
+            rows.write_all(&row)?;
+        }
+        rows.finish()?;
+    }
+    w.finish()?;
+    Ok(())
 }
 
 fn valid_range(r: Option<(f64, f64)>) -> Option<(f64, f64)> {
@@ -845,6 +907,13 @@ where
             .map(|&(x, y)| (x, y * k))
             .filter(|(x, y)| x.is_finite() && y.is_finite() && (!p.log_y || *y > 0.0))
             .collect();
+        // Only the points that change the drawn polyline at the panel's resolution (see
+        // `pixel_thin`): the SVG and its PNG hold a few points per pixel column at most.
+        let px: Vec<(i32, i32)> = pts.iter().map(|p| chart.backend_coord(p)).collect();
+        let pts: Vec<(f64, f64)> = pixel_thin(&px, s.dash == Dash::Solid)
+            .into_iter()
+            .map(|i| pts[i])
+            .collect();
         let style = stroke(s.color, s.width);
         match s.dash {
             Dash::Solid => chart
@@ -868,6 +937,119 @@ where
         x1: xs.end,
         y1: ys.end,
     })
+}
+
+/// The indices of the points of a polyline (given in the backend's pixels) that draw the same
+/// picture: consecutive repeats of a pixel and middle points of straight runs (same direction)
+/// are dropped, which leaves the drawn geometry, and so a dash pattern along it, unchanged;
+/// for a `solid` line, each run of points in one pixel column is further reduced to its first,
+/// lowest, highest and last point (in their order), which covers the same pixels — the
+/// envelope of a noisy signal survives to the pixel, while a 40 000-sample log no longer puts
+/// dozens of points in every column.
+pub fn pixel_thin(px: &[(i32, i32)], solid: bool) -> Vec<usize> {
+    let mut cand: Vec<usize> = Vec::with_capacity(px.len().min(4096));
+    let mut i = 0;
+    while i < px.len() {
+        let x = px[i].0;
+        let mut j = i;
+        let (mut lo, mut hi) = (i, i);
+        while j < px.len() && px[j].0 == x {
+            if px[j].1 < px[lo].1 {
+                lo = j;
+            }
+            if px[j].1 > px[hi].1 {
+                hi = j;
+            }
+            j += 1;
+            if !solid {
+                break;
+            }
+        }
+        let last = j - 1;
+        let mut keep = [i, lo, hi, last];
+        keep.sort_unstable();
+        for k in keep {
+            if cand.last() != Some(&k) {
+                cand.push(k);
+            }
+        }
+        i = j;
+    }
+    let mut out: Vec<usize> = Vec::with_capacity(cand.len());
+    for k in cand {
+        if out.last().is_some_and(|&l| px[l] == px[k]) {
+            continue;
+        }
+        // Drop the previous kept point when it lies on the segment from the one before it to
+        // this one, in the same direction (a straight run: no visible vertex there).
+        if let [.., a, b] = out[..] {
+            let (ax, ay) = (i64::from(px[a].0), i64::from(px[a].1));
+            let (bx, by) = (i64::from(px[b].0), i64::from(px[b].1));
+            let (cx, cy) = (i64::from(px[k].0), i64::from(px[k].1));
+            let (ux, uy, vx, vy) = (bx - ax, by - ay, cx - bx, cy - by);
+            if ux * vy - uy * vx == 0 && ux * vx + uy * vy > 0 {
+                out.pop();
+            }
+        }
+        out.push(k);
+    }
+    out
+}
+
+/// Fewest consecutive same-style `<polyline>` elements [`merge_polylines`] joins: the dashes
+/// of a curve, not the few pieces of a legend swatch.
+pub const MERGE_MIN: usize = 16;
+
+/// `(style attributes, points)` of a plotters `<polyline fill="none" …/>` line.
+fn split_polyline(line: &str) -> Option<(&str, &str)> {
+    let body = line
+        .strip_prefix("<polyline fill=\"none\" ")?
+        .strip_suffix("\"/>")?;
+    let at = body.find(" points=\"")?;
+    Some((&body[..at], &body[at + " points=\"".len()..]))
+}
+
+/// Joins each run of at least [`MERGE_MIN`] consecutive `<polyline>` elements of one style
+/// (plotters writes every dash of a dashed curve as its own element) into one `<path>` with a
+/// subpath per polyline: the same strokes, so the same picture, in a fraction of the text and
+/// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands).
+pub fn merge_polylines(svg: &str) -> String {
+    // Lines are read lazily and the output grows as needed: the input can be several MB (a
+    // noisy dashed curve), the output is a fraction of it.
+    let mut out = String::with_capacity(svg.len().min(1 << 20));
+    let mut lines = svg.split_inclusive('\n').peekable();
+    let mut run: Vec<&str> = Vec::new();
+    while let Some(line) = lines.next() {
+        let Some((style, _)) = split_polyline(line.trim_end_matches('\n')) else {
+            out.push_str(line);
+            continue;
+        };
+        run.clear();
+        run.push(line);
+        while let Some(next) = lines
+            .next_if(|l| split_polyline(l.trim_end_matches('\n')).is_some_and(|(s, _)| s == style))
+        {
+            run.push(next);
+        }
+        if run.len() < MERGE_MIN {
+            run.iter().for_each(|l| out.push_str(l));
+            continue;
+        }
+        out.push_str("<path fill=\"none\" ");
+        out.push_str(style);
+        out.push_str(" d=\"");
+        for l in &run {
+            if let Some((_, pts)) = split_polyline(l.trim_end_matches('\n')) {
+                let pts = pts.trim();
+                if !pts.is_empty() {
+                    out.push('M');
+                    out.push_str(pts);
+                }
+            }
+        }
+        out.push_str("\"/>\n");
+    }
+    out
 }
 
 /// Reduces `(x, y)` to at most about `2·buckets` points: for each of `buckets` equal slices of
@@ -963,6 +1145,121 @@ mod tests {
         assert!(d.len() <= 1600);
         assert!(d.iter().any(|p| p.1 == 42.0));
         assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
+    }
+
+    /// A deterministic noisy signal (a force with sensor noise, as on the realistic bench).
+    fn noisy(n: usize) -> Vec<(f64, f64)> {
+        let mut z: u64 = 0x9e37_79b9_7f4a_7c15;
+        (0..n)
+            .map(|i| {
+                z = z.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                let r = (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                let t = i as f64 * 5e-4;
+                (t, 300.0 * (t * 3.0).sin() + 150.0 * r)
+            })
+            .collect()
+    }
+
+    /// A polyline stroked by tiny-skia (anti-aliased, as resvg draws it), on white.
+    fn stroked(px: &[(i32, i32)], width: f32) -> resvg::tiny_skia::Pixmap {
+        use resvg::tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
+        let mut pm = Pixmap::new(700, 300).unwrap();
+        pm.fill(resvg::tiny_skia::Color::WHITE);
+        let mut pb = PathBuilder::new();
+        pb.move_to(px[0].0 as f32, px[0].1 as f32);
+        for p in &px[1..] {
+            pb.line_to(p.0 as f32, p.1 as f32);
+        }
+        let path = pb.finish().unwrap();
+        let mut paint = Paint::default();
+        paint.set_color_rgba8(31, 119, 180, 255);
+        let st = Stroke {
+            width,
+            ..Stroke::default()
+        };
+        pm.stroke_path(&path, &paint, &st, Transform::identity(), None);
+        pm
+    }
+
+    /// Pixels whose colour differs by more than a quarter of the range.
+    fn differing(a: &resvg::tiny_skia::Pixmap, b: &resvg::tiny_skia::Pixmap) -> usize {
+        a.pixels()
+            .iter()
+            .zip(b.pixels())
+            .filter(|(p, q)| {
+                let d = |x: u8, y: u8| x.abs_diff(y);
+                d(p.red(), q.red())
+                    .max(d(p.green(), q.green()))
+                    .max(d(p.blue(), q.blue()))
+                    > 64
+            })
+            .count()
+    }
+
+    #[test]
+    fn pixel_thinning_keeps_what_a_line_covers() {
+        // 40 000 noisy samples over 650 px columns and 250 px rows.
+        let px: Vec<(i32, i32)> = noisy(40_000)
+            .iter()
+            .map(|&(t, y)| ((t * 32.5) as i32, (125.0 - y * 0.25) as i32))
+            .collect();
+        let keep = pixel_thin(&px, true);
+        let thin: Vec<(i32, i32)> = keep.iter().map(|&i| px[i]).collect();
+        assert!(keep.windows(2).all(|w| w[0] < w[1]));
+        assert!(thin.len() <= 4 * 651, "{}", thin.len());
+        // The same picture at 1 and 2 px, but for the shape of the stroke's joins at the
+        // column extremes (the original turns back there dozens of times per column, the
+        // thinned line once): measured 459 of 210 000 pixels at 1 px (0.22 %).
+        for w in [1.0, 2.0] {
+            let (a, b) = (stroked(&px, w), stroked(&thin, w));
+            let n = differing(&a, &b);
+            assert!(n * 200 < a.pixels().len(), "width {w}: {n} pixels differ");
+        }
+        // A dashed line keeps its geometry: the same path length, the same corners.
+        let len = |p: &[(i32, i32)]| -> f64 {
+            p.windows(2)
+                .map(|w| f64::from(w[1].0 - w[0].0).hypot(f64::from(w[1].1 - w[0].1)))
+                .sum()
+        };
+        let dashed: Vec<(i32, i32)> = pixel_thin(&px, false).iter().map(|&i| px[i]).collect();
+        assert!((len(&dashed) - len(&px)).abs() < 1e-6 * len(&px));
+        // A straight line needs its two ends only; repeats go.
+        let line: Vec<(i32, i32)> = (0..100).map(|i| (i / 3, 2 * (i / 3))).collect();
+        assert_eq!(pixel_thin(&line, true), vec![0, 99]);
+        assert_eq!(pixel_thin(&[], true), Vec::<usize>::new());
+        assert_eq!(pixel_thin(&[(1, 1)], false), vec![0]);
+    }
+
+    #[test]
+    fn merged_dash_polylines_draw_the_same_picture() {
+        let fig = Figure::new(
+            "m",
+            "dashes",
+            vec![Panel::new("f", "t (s)", "force (N)")
+                .x_fixed(0.0, 2.0)
+                .with(Series::dashed("u2", ORANGE, noisy(4000)))
+                .with(Series::line("u1", BLUE, noisy(4000)))],
+            1,
+            (600, 300),
+        );
+        let (raw, _) = fig.to_svg_unmerged().unwrap();
+        let merged = fig.to_svg().unwrap();
+        let count = |s: &str| s.matches("<polyline").count();
+        assert!(count(&raw) > 500, "{}", count(&raw));
+        assert!(count(&merged) < 100, "{}", count(&merged));
+        assert!(
+            merged.len() < raw.len() / 2,
+            "{} vs {}",
+            merged.len(),
+            raw.len()
+        );
+        let decode =
+            |svg: &str| resvg::tiny_skia::Pixmap::decode_png(&svg_to_png(svg).unwrap()).unwrap();
+        let (a, b) = (decode(&raw), decode(&merged));
+        assert_eq!((a.width(), a.height()), (b.width(), b.height()));
+        // Anti-aliasing may differ where dashes overlap (one path instead of two strokes).
+        let differ = differing(&a, &b);
+        assert!(differ * 1000 < a.pixels().len(), "{differ} pixels differ");
     }
 
     #[test]
