@@ -42,7 +42,8 @@ enum Command {
     /// comparison tables (max and RMS of e_s and e_x over the whole run and the steady-state
     /// window [10, 20] s, peak force, settling time) and a verdict on the paper's claims
     /// computed from it. Writes into the output folder: report.html (self-contained),
-    /// table.md, table.csv, table.txt, logs/<run>.csv, figures/*.svg and *.png, scenarios/.
+    /// table.md, table.csv, table.txt, logs/<run>.csv (or .parquet), figures/*.svg and *.png,
+    /// scenarios/.
     /// The folder appears complete or not at all. An existing folder is replaced only when it
     /// is a previous gantry output holding nothing else (see --force).
     Paper {
@@ -82,7 +83,7 @@ enum Command {
         /// Print every column of the tables (the default fits 100 columns).
         #[arg(long)]
         wide: bool,
-        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        /// Format of the full-rate logs: `csv`, `parquet` or `none` (columns and units: docs/LOGS.md).
         #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
         log_format: LogFormat,
     },
@@ -144,7 +145,7 @@ enum Command {
         /// Print every column of the table (the default fits 100 columns).
         #[arg(long)]
         wide: bool,
-        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        /// Format of the full-rate logs: `csv`, `parquet` or `none` (columns and units: docs/LOGS.md).
         #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
         log_format: LogFormat,
     },
@@ -173,7 +174,7 @@ enum Command {
         /// Worker threads for the figures [default: all cores].
         #[arg(long, short = 'j', value_name = "N")]
         jobs: Option<usize>,
-        /// Format of the full-rate logs: `csv` or `none` (columns and units: docs/LOGS.md).
+        /// Format of the full-rate logs: `csv`, `parquet` or `none` (columns and units: docs/LOGS.md).
         #[arg(long, value_enum, default_value_t = LogFormat::Csv)]
         log_format: LogFormat,
     },
