@@ -121,7 +121,8 @@ fn bad(file: &Path, msg: String) -> CliError {
 }
 
 /// The figure of `logs` for `sel`: one panel per signal on the time window, each log one
-/// series in its controller's colour (a second run of the same controller dashed). Bad input —
+/// series in its controller's colour (the controller from the log's metadata, else from its
+/// file name; a second run of the same controller dashed). Bad input —
 /// a log without `t_s`, an unknown signal, a window with no samples — is an error naming the
 /// file and the value.
 pub fn figure(logs: &[LogTable], sel: &Selection, name: &str) -> Result<Figure, CliError> {
@@ -176,7 +177,13 @@ pub fn figure(logs: &[LogTable], sel: &Selection, name: &str) -> Result<Figure, 
     }
     let kinds: Vec<Option<ControllerKind>> = logs
         .iter()
-        .map(|l| controller_from_name(&l.source))
+        .map(|l| {
+            // What the file says wins over what its name suggests.
+            l.controller
+                .as_deref()
+                .and_then(ControllerKind::from_name)
+                .or_else(|| controller_from_name(&l.source))
+        })
         .collect();
     let styles: Vec<(RGBColor, Dash)> = (0..logs.len())
         .map(|i| {
@@ -402,6 +409,7 @@ mod tests {
             names: names.into_iter().map(String::from).collect(),
             units: units.into_iter().map(String::from).collect(),
             columns: vec![t, es, u1],
+            controller: None,
         }
     }
 
@@ -411,6 +419,36 @@ mod tests {
             from_s: from,
             to_s: to,
         }
+    }
+
+    #[test]
+    fn plot_of_a_parquet_log_uses_its_controller_metadata() {
+        // A Parquet log says which controller wrote it; the file name says nothing (or is wrong).
+        let mut a = log("runs/mystery.parquet", false, 1.0);
+        a.controller = Some("master-slave".into());
+        let mut b = log("runs/s1-pd.parquet", false, 1.0);
+        b.controller = Some("ARSCR".into());
+        let c = log("runs/s1-pd.csv", false, 1.0);
+        let f = figure(&[a, b, c], &sel("e_s", None, None), "p").unwrap();
+        let colours: Vec<_> = f.panels[0].series.iter().map(|s| s.color).collect();
+        assert_eq!(
+            colours,
+            [
+                figures::controller_color(ControllerKind::MasterSlave),
+                figures::controller_color(ControllerKind::Arscr),
+                figures::controller_color(ControllerKind::Pd),
+            ]
+        );
+        for (name, kind) in [
+            ("PD", ControllerKind::Pd),
+            ("master-slave", ControllerKind::MasterSlave),
+            ("RSCR", ControllerKind::Rscr),
+            ("open-loop", ControllerKind::OpenLoop),
+            ("LQG", ControllerKind::Lqg),
+        ] {
+            assert_eq!(ControllerKind::from_name(name), Some(kind), "{name}");
+        }
+        assert_eq!(ControllerKind::from_name("PID"), None);
     }
 
     #[test]

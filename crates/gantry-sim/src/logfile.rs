@@ -22,6 +22,10 @@ pub struct LogTable {
     pub units: Vec<String>,
     /// The values, one `Vec` per column, all of the same length.
     pub columns: Vec<Vec<f64>>,
+    /// The controller that wrote the log, as the file itself says (`Controller::name`, e.g.
+    /// `"ARSCR"`, `"master-slave"`: a Parquet log's `gantry.controller` metadata); `None` for
+    /// CSV, which carries no metadata.
+    pub controller: Option<String>,
 }
 
 impl LogTable {
@@ -234,6 +238,7 @@ pub fn read_csv_from<R: std::io::Read>(reader: R, source: &Path) -> Result<LogTa
         }
     }
     Ok(LogTable {
+        controller: None,
         source: source.to_path_buf(),
         names,
         units,

@@ -328,11 +328,15 @@ pub fn read_parquet_log(path: &Path) -> Result<LogTable, LogReadError> {
         }
         first_row += rows;
     }
+    let controller = kv
+        .and_then(|kv| kv.iter().find(|e| e.key == "gantry.controller"))
+        .and_then(|e| e.value.clone());
     Ok(LogTable {
         source: path.to_path_buf(),
         names,
         units,
         columns,
+        controller,
     })
 }
 
@@ -500,6 +504,12 @@ mod tests {
             assert_eq!(r.metadata().row_group(g).num_rows(), 100);
         }
         assert_eq!(r.metadata().row_group(4).num_rows(), 1);
+        let back = crate::read_log(&p).unwrap();
+        assert_eq!(
+            back.controller.as_deref(),
+            Some("PD"),
+            "read back by read_log"
+        );
     }
 
     #[test]

@@ -233,6 +233,20 @@ impl ControllerKind {
         }
     }
 
+    /// The kind a controller's `Controller::name` stands for (`"ARSCR"`, `"master-slave"`,
+    /// `"open-loop"`), as logs' metadata carry it; case and `-`/`_`/space are ignored.
+    pub fn from_name(name: &str) -> Option<Self> {
+        let n: String = name
+            .trim()
+            .chars()
+            .map(|c| match c {
+                '-' | ' ' => '_',
+                c => c.to_ascii_lowercase(),
+            })
+            .collect();
+        Self::ALL.into_iter().find(|k| k.key() == n)
+    }
+
     /// Display name (`"Master-slave"`).
     pub fn label(self) -> &'static str {
         match self {
