@@ -89,9 +89,9 @@ enum Command {
     },
     /// Re-plot saved logs: one panel per signal, the runs overlaid in their controllers' colours.
     ///
-    /// Reads gantry's logs (CSV; columns and units in docs/LOGS.md, current or legacy names);
-    /// the controller, and so the colour, comes from the file name (paper-s1-arscr.csv, or the
-    /// folder of a log.csv). Writes one figure, .svg or .png by the extension of --out
+    /// Reads gantry's logs (CSV or Parquet; columns and units in docs/LOGS.md, current or
+    /// legacy names); the controller, and so the colour, comes from a Parquet log's metadata,
+    /// else from the file name (paper-s1-arscr.csv, or the folder of a log.csv). Writes one figure, .svg or .png by the extension of --out
     /// [default: out/plot.png], replacing that file whole. Exit code 2 on a missing or bad log,
     /// an unknown signal or an empty time window (nothing is written).
     Plot {
