@@ -9,13 +9,21 @@
 //! - a 64-bit FNV-1a hash of the bits of every field of every sample of one more, untimed run:
 //!   equal hashes before and after a change mean bit-identical logs.
 //!
-//! `cargo bench -p gantry-sim --bench hot -- [CASE] [RUNS] [DURATION_S]`
-//! (defaults: `ideal_s1_arscr`, 10, the case's 20 s).
+//! `cargo bench -p gantry-sim --bench hot -- [CASE] [RUNS] [DURATION_S] [SINKS]`
+//! (defaults: `ideal_s1_arscr`, 10, the case's 20 s, `count`). `SINKS` picks what the timed runs
+//! feed: `count` (the counter, reading every field, signals included), `lean` (the counter,
+//! saying it reads no controller signals, as a campaign's metrics-only run), `metrics` (the two metrics accumulators of `gantry paper`),
+//! `outputs` (those, the figure decimator and the CSV writer into `io::sink()`, as
+//! `benches/runs.rs`' second line). The hash run always uses the hashing sink.
 
 use std::hint::black_box;
 use std::time::Instant;
 
-use gantry_sim::{simulate_into, Drive, Sample, Sink};
+use gantry_core::control::AnyController;
+use gantry_sim::{
+    simulate_into, CsvSink, Decimator, Drive, MetricsAccumulator, MetricsOptions, Sample,
+    SimConfig, Sink, Window,
+};
 
 mod common;
 
@@ -75,13 +83,17 @@ impl Sink for Hash {
     }
 }
 
-/// Counts the samples (keeps nothing).
-struct Count(usize);
+/// Counts the samples (keeps nothing); `.1` is what it answers to `needs_signals`.
+struct Count(usize, bool);
 
 impl Sink for Count {
     fn push(&mut self, s: &Sample) {
         black_box(s);
         self.0 += 1;
+    }
+
+    fn needs_signals(&self) -> bool {
+        self.1
     }
 }
 
@@ -93,6 +105,50 @@ fn cpu_s() -> f64 {
         .map_or(f64::NAN, |ns| ns as f64 * 1e-9)
 }
 
+/// One run feeding the sinks named by `sinks`; returns the number of samples. Not inlined, so
+/// callgrind can count it alone (`--toggle-collect=hot::timed_run`).
+#[inline(never)]
+fn timed_run(cfg: &SimConfig, ctrl: &mut AnyController, sinks: &str) -> usize {
+    let opt = MetricsOptions::default();
+    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
+    let mut steady = MetricsAccumulator::new(
+        Window::Span {
+            t0_s: cfg.duration_s / 2.0,
+            t1_s: cfg.duration_s,
+        },
+        &opt,
+    );
+    // Only the `count` mode asks for the controller's signals (as every sink did before
+    // `Sink::needs_signals`); in the others the counter reads nothing.
+    let mut count = Count(0, sinks == "count");
+    let r = match sinks {
+        "count" | "lean" => simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut count),
+        "metrics" => {
+            let mut s = (&mut count, (&mut whole, &mut steady));
+            simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut s)
+        }
+        "outputs" => {
+            let mut thin = Decimator::new(2000);
+            let mut csv = CsvSink::new(std::io::sink());
+            let r = {
+                let mut s = (&mut count, (&mut whole, &mut steady), (&mut thin, &mut csv));
+                simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut s)
+            };
+            black_box(thin.finish().len());
+            if let Err(e) = csv.finish() {
+                panic!("io::sink failed: {e}");
+            }
+            r
+        }
+        other => panic!("unknown SINKS {other:?}: count, lean, metrics or outputs"),
+    };
+    if let Err(e) = r {
+        panic!("the bench run failed: {e}");
+    }
+    black_box((whole.finish().ok(), steady.finish().ok()));
+    count.0
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; the other arguments are ours.
     let args: Vec<String> = std::env::args()
@@ -101,17 +157,15 @@ fn main() {
         .collect();
     let name = args.first().map_or("ideal_s1_arscr", String::as_str);
     let runs: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let sinks = args.get(3).map_or("count", String::as_str);
     let (mut cfg, mut ctrl) = common::case(name);
     if let Some(d) = args.get(2).and_then(|s| s.parse().ok()) {
         cfg.duration_s = d;
     }
     let (mut best_wall, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..runs {
-        let mut count = Count(0);
         let (w0, c0) = (Instant::now(), cpu_s());
-        if let Err(e) = simulate_into(black_box(&cfg), Drive::Closed(&mut ctrl), &mut count) {
-            panic!("the bench run failed: {e}");
-        }
+        black_box(timed_run(&cfg, &mut ctrl, sinks));
         best_cpu = best_cpu.min(cpu_s() - c0);
         best_wall = best_wall.min(w0.elapsed().as_secs_f64());
     }
@@ -125,7 +179,7 @@ fn main() {
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     let n = hash.n as f64;
     println!(
-        "{name}: {} s, {} samples, best of {runs}: wall {:.2} ms ({:.0} ns per sample), \
+        "{name} ({sinks}): {} s, {} samples, best of {runs}: wall {:.2} ms ({:.0} ns per sample), \
          CPU {:.2} ms ({:.0} ns per sample); load {}; hash {:016x}",
         cfg.duration_s,
         hash.n,

@@ -184,6 +184,8 @@ pub fn simulate(cfg: &SimConfig, drive: Drive<'_>) -> Result<SimLog, SimError> {
 /// kept here, so memory does not grow with the duration). On a divergence the sink has every
 /// sample up to it, and the error's [`Divergence::log`] is empty.
 ///
+/// The controller's signals are read only if `sink` needs them ([`Sink::needs_signals`]).
+///
 /// Per sample `k` (at `t_k = k·Ts`, computed from the integer `k`): impose `h(t_k)` if
 /// prescribed; check the state; measure; compute the command (controller or open-loop
 /// table); saturate; delay by one sample if configured; log; then integrate `substeps` RK4
@@ -219,6 +221,8 @@ pub fn simulate_into(
         controller: name,
         planned_samples: n + 1,
     });
+    // Nobody reads the controller's signals: they are not asked for (ARSCR's V and λ).
+    let want_signals = sink.needs_signals();
     let ic = &cfg.initial;
     let mut s: [f64; N_STATE] = [
         ic.x_m,
@@ -273,7 +277,11 @@ pub fn simulate_into(
             Drive::Closed(_) if !no_faults && cfg.faults.skips_update(t, ts) => held,
             Drive::Closed(c) => {
                 let u = c.update(t, &meas, &r).u_n;
-                (u, c.signals())
+                if want_signals {
+                    (u, c.signals())
+                } else {
+                    (u, Signals::default())
+                }
             }
             Drive::Open(o) => {
                 let u = o.eval(t);

@@ -223,6 +223,17 @@ impl ColumnSet {
 const _: () = assert!(XI_NAMES.len() == 9);
 
 impl Sample {
+    /// The fields that come from `Controller::signals()`: NaN in every sample of a run whose
+    /// sinks all say they do not read them ([`crate::sink::Sink::needs_signals`]).
+    pub const SIGNAL_FIELDS: [&'static str; 6] = [
+        "u1_unsat",
+        "u2_unsat",
+        "lyapunov",
+        "lambda",
+        "epsilon_eff",
+        "xi_hat",
+    ];
+
     /// The row's values in [`CSV_HEADER`] order.
     pub fn values(&self) -> [f64; N_COLUMNS] {
         let x = &self.xi_hat;

@@ -643,4 +643,9 @@ impl crate::sink::Sink for MetricsAccumulator {
         self.force[0].push(s.u1, lim.peak_n[0]);
         self.force[1].push(s.u2, lim.peak_n[1]);
     }
+
+    /// The metrics read positions, references and applied forces only.
+    fn needs_signals(&self) -> bool {
+        false
+    }
 }

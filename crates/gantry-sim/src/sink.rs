@@ -7,6 +7,10 @@
 //! ([`crate::decimate::Decimator`]) keeps a min/max pair per pixel bucket. Several sinks are
 //! fed at once by a tuple `(a, b)` or `(a, b, c)`.
 //!
+//! A sink says whether it reads the controller's signals ([`Sink::needs_signals`]): when no
+//! sink of a run does, the engine does not ask the controller for them (for ARSCR that skips
+//! `V` and Theorem 1's `λ`, about a quarter of a sample's instructions on the ideal bench).
+//!
 //! Pushing a sample cannot fail: a sink that writes somewhere keeps its first I/O error and
 //! reports it when it is finished (the engine's per-sample loop stays free of I/O concerns).
 
@@ -32,6 +36,16 @@ pub trait Sink {
 
     /// One sample (`t = k·Ts`).
     fn push(&mut self, s: &Sample);
+
+    /// Whether this sink reads the controller-signal fields of a [`Sample`]
+    /// ([`Sample::SIGNAL_FIELDS`]: `u1_unsat`, `u2_unsat`, `lyapunov`, `lambda`, `epsilon_eff`,
+    /// `xi_hat`). Asked once per run, after [`Sink::start`]. When no sink of a run needs them
+    /// the engine skips `Controller::signals()` and those fields are NaN in every sample; the
+    /// other fields are the same bits either way. Default `true` (a sink that does not say
+    /// gets every field).
+    fn needs_signals(&self) -> bool {
+        true
+    }
 }
 
 impl<S: Sink + ?Sized> Sink for &mut S {
@@ -41,6 +55,10 @@ impl<S: Sink + ?Sized> Sink for &mut S {
 
     fn push(&mut self, s: &Sample) {
         (**self).push(s);
+    }
+
+    fn needs_signals(&self) -> bool {
+        (**self).needs_signals()
     }
 }
 
@@ -53,6 +71,10 @@ impl<A: Sink, B: Sink> Sink for (A, B) {
     fn push(&mut self, s: &Sample) {
         self.0.push(s);
         self.1.push(s);
+    }
+
+    fn needs_signals(&self) -> bool {
+        self.0.needs_signals() || self.1.needs_signals()
     }
 }
 
@@ -68,6 +90,10 @@ impl<A: Sink, B: Sink, C: Sink> Sink for (A, B, C) {
         self.1.push(s);
         self.2.push(s);
     }
+
+    fn needs_signals(&self) -> bool {
+        self.0.needs_signals() || self.1.needs_signals() || self.2.needs_signals()
+    }
 }
 
 impl<S: Sink> Sink for Option<S> {
@@ -82,11 +108,20 @@ impl<S: Sink> Sink for Option<S> {
             k.push(s);
         }
     }
+
+    /// `None` reads nothing.
+    fn needs_signals(&self) -> bool {
+        self.as_ref().is_some_and(Sink::needs_signals)
+    }
 }
 
 /// Discards every sample (a run kept only for its other sinks).
 impl Sink for () {
     fn push(&mut self, _s: &Sample) {}
+
+    fn needs_signals(&self) -> bool {
+        false
+    }
 }
 
 /// The in-memory log: keeps every sample (memory grows with the duration; use the streaming
@@ -147,5 +182,9 @@ impl<S: Sink> Sink for Every<S> {
         } else {
             self.skip -= 1;
         }
+    }
+
+    fn needs_signals(&self) -> bool {
+        self.inner.needs_signals()
     }
 }
