@@ -297,7 +297,10 @@ pub fn simulate_into(
                 return Err(diverged(name, t, cmd[i], f64::INFINITY));
             }
         }
-        held = (cmd, sig);
+        // Only a fault's missed sample reads it back: without faults the copy is skipped.
+        if !no_faults {
+            held = (cmd, sig);
+        }
         let sat = cfg.limits.clamp(cmd);
         let applied = if cfg.computation_delay {
             core::mem::replace(&mut pending, sat)
