@@ -3,7 +3,10 @@
 //! and the ratio of a 200 s run to a 20 s one (linear cost gives 10). "Simulation only" streams
 //! the samples to a counter (no log kept, as `gantry paper` runs now); the line after it adds
 //! the sinks `gantry paper` uses: two metrics accumulators, the figure decimator and the CSV
-//! writer (into `io::sink()`, so the disk is not timed).
+//! writer (into `io::sink()`, so the disk is not timed). Two more lines: the simulation with a
+//! counter that reads no controller signals (`Sink::needs_signals` false: the engine skips
+//! `signals()`, as for a campaign's metrics-only run), and with the two metrics accumulators
+//! only (which read no signals either).
 //!
 //! `cargo bench -p gantry-sim --bench runs`
 
@@ -19,23 +22,57 @@ use gantry_sim::{
 
 mod common;
 
-/// Counts the samples (keeps nothing).
-struct Count(usize);
+/// Counts the samples (keeps nothing); `.1` is its answer to `needs_signals`.
+struct Count(usize, bool);
 
 impl Sink for Count {
     fn push(&mut self, s: &Sample) {
         black_box(s);
         self.0 += 1;
     }
+
+    fn needs_signals(&self) -> bool {
+        self.1
+    }
 }
 
-/// Simulation only: the samples are counted, nothing is kept.
+/// Simulation only: the samples are counted, nothing is kept (the signals are read, as every
+/// sink did before `Sink::needs_signals`).
 fn run(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
-    let mut n = Count(0);
+    let mut n = Count(0, true);
     match simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut n) {
         Ok(()) => n.0,
         Err(e) => panic!("the bench run failed: {e}"),
     }
+}
+
+/// Simulation only, the counter reading no controller signals.
+fn run_lean(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
+    let mut n = Count(0, false);
+    match simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut n) {
+        Ok(()) => n.0,
+        Err(e) => panic!("the bench run failed: {e}"),
+    }
+}
+
+/// The two metrics accumulators of `gantry paper` only (no log, no figures, no signals).
+fn run_with_metrics(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
+    let opt = MetricsOptions::default();
+    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
+    let mut steady = MetricsAccumulator::new(
+        Window::Span {
+            t0_s: cfg.duration_s / 2.0,
+            t1_s: cfg.duration_s,
+        },
+        &opt,
+    );
+    let mut count = Count(0, false);
+    let mut sinks = (&mut count, (&mut whole, &mut steady));
+    if let Err(e) = simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut sinks) {
+        panic!("the bench run failed: {e}");
+    }
+    black_box((whole.finish().ok(), steady.finish().ok()));
+    count.0
 }
 
 /// The run with what `gantry paper` attaches: metrics (whole run and steady window), the figure
@@ -103,6 +140,8 @@ fn bench(c: &mut Criterion) {
         };
         let (t200, _) = best_of(3, &long, &mut ctrl, run);
         let (t_out, _) = best_of(10, &cfg, &mut ctrl, run_with_outputs);
+        let (t_lean, _) = best_of(10, &cfg, &mut ctrl, run_lean);
+        let (t_met, _) = best_of(10, &cfg, &mut ctrl, run_with_metrics);
         println!(
             "{}: {:.0} s, {n20} samples: {:.2} ms per run (best of 10), {:.0} ns per sample, \
              real-time factor {:.0}; {:.0} s run / {:.0} s run = {:.2}",
@@ -122,6 +161,20 @@ fn bench(c: &mut Criterion) {
             t_out * 1e3,
             t_out * 1e9 / n20 as f64,
             (t_out - t20) * 1e9 / n20 as f64
+        );
+        println!(
+            "{}: simulation only, no signals read: {:.2} ms per run (best of 10), {:.0} ns per \
+             sample; with the two metrics accumulators only: {:.2} ms, {:.0} ns per sample; load {}",
+            case.name,
+            t_lean * 1e3,
+            t_lean * 1e9 / n20 as f64,
+            t_met * 1e3,
+            t_met * 1e9 / n20 as f64,
+            std::fs::read_to_string("/proc/loadavg")
+                .unwrap_or_default()
+                .split_whitespace()
+                .next()
+                .unwrap_or("?")
         );
     }
 }
