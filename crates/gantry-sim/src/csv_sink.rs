@@ -46,7 +46,14 @@ impl LastText {
         if bits != self.bits {
             let t = f64_text(buf, v);
             let n = t.len().min(MAX_NUMBER_BYTES);
-            self.text[..n].copy_from_slice(&t[..n]);
+            if n >= 16 {
+                // Most texts are 16–24 bytes: two overlapping fixed 16-byte copies instead of
+                // a `memcpy` call.
+                self.text[..16].copy_from_slice(&t[..16]);
+                self.text[n - 16..n].copy_from_slice(&t[n - 16..n]);
+            } else {
+                self.text[..n].copy_from_slice(&t[..n]);
+            }
             self.len = n as u8;
             self.bits = bits;
         }
@@ -153,9 +160,11 @@ pub fn push_f64(line: &mut Vec<u8>, buf: &mut ryu::Buffer, v: f64) {
 #[inline]
 fn f64_text(buf: &mut ryu::Buffer, v: f64) -> &[u8] {
     if v.is_finite() {
-        let s = buf.format_finite(v);
         // ryu writes integers as `1.0`; `1` is shorter and reads back the same.
-        s.strip_suffix(".0").unwrap_or(s).as_bytes()
+        match buf.format_finite(v).as_bytes() {
+            [head @ .., b'.', b'0'] => head,
+            all => all,
+        }
     } else if v.is_nan() {
         b"NaN"
     } else if v > 0.0 {
