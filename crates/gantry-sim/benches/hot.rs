@@ -5,15 +5,16 @@
 //! - the best wall time and the best CPU time (this thread's, from `/proc/thread-self/schedstat`,
 //!   so time the scheduler gave to other processes is not counted) of `RUNS` timed runs, per run
 //!   and per sample, and the 1-minute load average; the timed runs hand their samples to a
-//!   counter (as `benches/runs.rs`' "simulation only");
+//!   counter (as `benches/runs.rs`' "simulation only") or the sinks `SINKS` names;
 //! - a 64-bit FNV-1a hash of the bits of every field of every sample of one more, untimed run:
 //!   equal hashes before and after a change mean bit-identical logs.
 //!
 //! `cargo bench -p gantry-sim --bench hot -- [CASE] [RUNS] [DURATION_S] [SINKS]`
 //! (defaults: `ideal_s1_arscr`, 10, the case's 20 s, `count`). `SINKS` picks what the timed runs
 //! feed: `count` (the counter, reading every field, signals included), `lean` (the counter,
-//! saying it reads no controller signals, as a campaign's metrics-only run), `metrics` (the two metrics accumulators of `gantry paper`),
-//! `outputs` (those, the figure decimator and the CSV writer into `io::sink()`, as
+//! saying it reads no controller signals, as a campaign's metrics-only run), `metrics` (the
+//! two metrics accumulators of `gantry paper` beside the lean counter), `outputs` (those, the
+//! figure decimator and the CSV writer into `io::sink()`, as
 //! `benches/runs.rs`' second line). The hash run always uses the hashing sink.
 
 use std::hint::black_box;
