@@ -14,7 +14,7 @@ use gantry_campaign::{
 };
 
 use crate::diag::{CliError, Diagnostic};
-use crate::run::{preflight, run};
+use crate::run::{preflight, run_for_metrics};
 use crate::say::say;
 use crate::scenario::{load_str, Overrides, Scenario};
 use crate::sweepfig;
@@ -68,7 +68,7 @@ impl Engine for CliEngine {
 
     fn run(&self, t: &ScenarioText<'_>) -> Result<Outcome, Problem> {
         let sc = load(t)?;
-        let r = run(&sc).map_err(|message| Problem {
+        let r = run_for_metrics(&sc).map_err(|message| Problem {
             field: None,
             message,
             span: None,

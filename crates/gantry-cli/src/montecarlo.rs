@@ -22,7 +22,7 @@ use crate::html::Section;
 use crate::paper::{self, PaperArgs, REFERENCES};
 use crate::plot::{Figure, Panel, Series};
 use crate::report::{self, esc, ReportInput, TERMINAL_COLUMNS};
-use crate::run::{preflight, run};
+use crate::run::{preflight, run_for_metrics};
 use crate::say::{complain, say};
 use crate::scenario::ControllerKind;
 use crate::tuned::{Tuned, LAWS};
@@ -138,7 +138,7 @@ impl Engine for PaperEngine {
 
     fn run(&self, t: &ScenarioText<'_>) -> Result<Outcome, Problem> {
         let sc = load(t)?;
-        let r = run(&sc).map_err(problem)?;
+        let r = run_for_metrics(&sc).map_err(problem)?;
         let m = &r.metrics;
         let st = |f: &dyn Fn(&gantry_sim::Metrics) -> f64| m.steady.map_or(f64::NAN, |s| f(&s));
         let wh = |f: &dyn Fn(&gantry_sim::Metrics) -> f64| m.whole.map_or(f64::NAN, |s| f(&s));

@@ -222,6 +222,19 @@ pub fn run(sc: &Scenario) -> Result<RunResult, String> {
 /// in [`RunResult::divergence`] and the sinks have every sample up to it. An `Err` means the
 /// configuration was rejected by the simulator or a controller (a message naming the field).
 pub fn run_into(sc: &Scenario, log: &mut dyn Sink) -> Result<RunResult, String> {
+    run_with(sc, log, true)
+}
+
+/// Runs a scenario for its metrics alone, as campaigns do: no log, no figure decimator, so no
+/// sink reads the controller's signals and the engine skips them (ARSCR's `V` and `λ`;
+/// `Sink::needs_signals`). The metrics, the divergence and its message are the same bits as
+/// [`run`]'s; [`RunResult::log`], [`RunResult::trace`] and [`RunResult::epsilon_eff_w`] are
+/// empty.
+pub fn run_for_metrics(sc: &Scenario) -> Result<RunResult, String> {
+    run_with(sc, &mut (), false)
+}
+
+fn run_with(sc: &Scenario, log: &mut dyn Sink, figures: bool) -> Result<RunResult, String> {
     let start = Instant::now();
     if let Some(g) = &sc.guard {
         g.validate().map_err(|e| format!("controller.guard.{e}"))?;
@@ -235,8 +248,8 @@ pub fn run_into(sc: &Scenario, log: &mut dyn Sink) -> Result<RunResult, String> 
     let (t0, t1) = sc.steady_window_s;
     let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
     let mut steady = MetricsAccumulator::new(Window::Span { t0_s: t0, t1_s: t1 }, &opt);
-    let mut thin = Decimator::new(FIGURE_BUCKETS);
-    let mut sinks = (log, (&mut whole, &mut steady), &mut thin);
+    let mut thin = figures.then(|| Decimator::new(FIGURE_BUCKETS));
+    let mut sinks = (log, (&mut whole, &mut steady), thin.as_mut());
     let outcome = match (ctrl, &sc.controller) {
         (Some(mut c), _) => simulate_into(&sc.sim, Drive::Closed(c.as_mut()), &mut sinks),
         (None, ControllerSpec::OpenLoop(o)) => simulate_into(&sc.sim, Drive::Open(o), &mut sinks),
@@ -250,7 +263,7 @@ pub fn run_into(sc: &Scenario, log: &mut dyn Sink) -> Result<RunResult, String> 
         }
         Err(SimError::Config(e)) => return Err(e.to_string()),
     };
-    let log = thin.finish();
+    let log = thin.map_or_else(SimLog::default, Decimator::finish);
     let eps = if log.samples.iter().any(|r| r.epsilon_eff.is_finite()) {
         log.samples.iter().map(|r| r.epsilon_eff).collect()
     } else {
@@ -336,8 +349,31 @@ mod tests {
                 );
                 assert!(r.metrics.whole.is_some() && r.metrics.steady.is_some());
                 assert!(r.log.len() <= 2 * FIGURE_BUCKETS + 1, "{}", r.log.len());
+                // What campaigns run: no decimator, no signals read, the same metrics.
+                let lean = run_for_metrics(&sc).unwrap();
+                assert_eq!(
+                    format!("{:?}", lean.metrics),
+                    format!("{batch:?}"),
+                    "run_for_metrics: {file} on {}",
+                    bench.label()
+                );
+                assert!(lean.log.is_empty() && lean.epsilon_eff_w.is_empty());
             }
         }
+    }
+
+    #[test]
+    fn run_for_metrics_reports_a_divergence_as_run_does() {
+        let mut sc = scenario("[sanity]\nmax_abs_skew_m = 1e-7\n");
+        sc.sim.duration_s = 0.5;
+        let (a, b) = (run(&sc).unwrap(), run_for_metrics(&sc).unwrap());
+        assert!(
+            a.divergence.is_some(),
+            "the 0.1 µm skew limit must stop the run"
+        );
+        assert_eq!(a.divergence, b.divergence);
+        assert_eq!(a.diverged_at_s, b.diverged_at_s);
+        assert_eq!(format!("{:?}", a.metrics), format!("{:?}", b.metrics));
     }
 
     #[test]

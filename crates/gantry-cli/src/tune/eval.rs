@@ -5,8 +5,9 @@
 
 use gantry_core::control::{Command, Controller, Measurement, Signals};
 use gantry_core::trajectory::RefSample;
+use gantry_sim::metrics::Window;
 use gantry_sim::metrics::SATURATING_FRACTION;
-use gantry_sim::{run_closed_loop, SimError};
+use gantry_sim::{simulate_into, Drive, MetricsAccumulator, MetricsOptions, SimError};
 
 use crate::metrics::RunMetrics;
 use crate::run::{build_controller, divergence_message};
@@ -222,32 +223,43 @@ pub fn run_variant(sc: &Scenario, variant: Variant) -> RunFigures {
             return fig;
         }
     };
+    // Streamed metrics, no log: the same bits as the batch metrics of the full log
+    // (gantry-sim's `streamed_metrics_equal_the_batch_metrics_to_the_bit`), and no sink reads
+    // the controller's signals, so the engine skips them.
+    let opt = MetricsOptions {
+        limits: lim,
+        ..MetricsOptions::default()
+    };
+    let (t0, t1) = s.steady_window_s;
+    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
+    let mut steady = MetricsAccumulator::new(Window::Span { t0_s: t0, t1_s: t1 }, &opt);
+    let mut sinks = (&mut whole, &mut steady);
     let outcome = if extra_delay {
         let mut d = Delayed {
             inner: ctrl,
             held: Command::default(),
         };
-        run_closed_loop(&s.sim, &mut d)
+        simulate_into(&s.sim, Drive::Closed(&mut d), &mut sinks)
     } else {
         let mut c = ctrl;
-        run_closed_loop(&s.sim, c.as_mut())
+        simulate_into(&s.sim, Drive::Closed(c.as_mut()), &mut sinks)
     };
-    let log = match outcome {
-        Ok(log) => {
-            fig.completed = 1.0;
-            log
-        }
+    match outcome {
+        Ok(()) => fig.completed = 1.0,
         Err(SimError::Diverged(d)) => {
             fig.failure = Some(divergence_message(&s, d.signal, d.value, d.t_s));
             fig.completed = (d.t_s / s.sim.duration_s).clamp(0.0, 1.0);
-            d.log
         }
         Err(SimError::Config(e)) => {
             fig.failure = Some(format!("the simulator rejected the scenario: {e}"));
             return fig;
         }
+    }
+    let m = RunMetrics {
+        whole: whole.finish().ok(),
+        steady: steady.finish().ok(),
+        steady_window_s: s.steady_window_s,
     };
-    let m = RunMetrics::compute_with_limits(&log, s.steady_window_s, &lim);
     if let Some(st) = m.steady {
         fig.es_rms_m = st.e_s.rms;
         fig.ex_rms_m = st.e_x.rms;
@@ -425,6 +437,55 @@ mod tests {
             rms_over_continuous: 0.3,
             chatter_rms_n: chatter,
             chatter_budget_n: 200.0,
+        }
+    }
+
+    /// The streamed figures of [`run_variant`] are those of the batch metrics of the full log
+    /// (what the tuner computed before it stopped keeping logs), to the bit.
+    #[test]
+    fn run_variant_figures_equal_the_full_log_figures() {
+        use std::path::Path;
+        let src = crate::app::PAPER_SCENARIOS
+            .iter()
+            .find(|(f, _)| f.contains("s1-arscr"))
+            .expect("the paper's s1-arscr scenario")
+            .1;
+        let ov = crate::scenario::Overrides {
+            duration_s: Some(1.0),
+        };
+        let sc = crate::scenario::load_str("s1-arscr.toml", "s1", src, Path::new("."), ov).unwrap();
+        for variant in [Variant::Nominal, Variant::ExtraDelay, Variant::HeavySticky] {
+            let got = run_variant(&sc, variant);
+            let (s, extra_delay) = variant.apply(&sc);
+            let mut c = build_controller(&s.controller, &s).unwrap().unwrap();
+            let log = if extra_delay {
+                let mut d = Delayed {
+                    inner: c,
+                    held: Command::default(),
+                };
+                gantry_sim::run_closed_loop(&s.sim, &mut d).unwrap()
+            } else {
+                gantry_sim::run_closed_loop(&s.sim, c.as_mut()).unwrap()
+            };
+            let m = RunMetrics::compute_with_limits(&log, s.steady_window_s, &s.sim.limits);
+            let (st, w) = (m.steady.unwrap(), m.whole.unwrap());
+            assert!(got.failure.is_none(), "{variant:?}: {:?}", got.failure);
+            assert_eq!(got.es_rms_m.to_bits(), st.e_s.rms.to_bits(), "{variant:?}");
+            assert_eq!(got.ex_rms_m.to_bits(), st.e_x.rms.to_bits(), "{variant:?}");
+            let peak = w.u[0].peak_abs.max(w.u[1].peak_abs);
+            assert_eq!(got.peak_force_n.to_bits(), peak.to_bits(), "{variant:?}");
+            let chatter = w.u[0].chatter_rms.max(w.u[1].chatter_rms);
+            assert_eq!(
+                got.chatter_rms_n.to_bits(),
+                chatter.to_bits(),
+                "{variant:?}"
+            );
+            let rc = w.u[0].rms_over_continuous.max(w.u[1].rms_over_continuous);
+            assert_eq!(
+                got.rms_over_continuous.to_bits(),
+                rc.to_bits(),
+                "{variant:?}"
+            );
         }
     }
 
