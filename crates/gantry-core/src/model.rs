@@ -204,6 +204,21 @@ fn bias_forces_sc(
     )
 }
 
+/// [`mass_matrix`] and [`bias_forces`] together, with one `sincos` for both: the same numbers,
+/// to the bit, as the two calls (a caller that needs both per evaluation saves a `sincos`).
+#[inline]
+pub fn mass_matrix_and_bias_forces(
+    p: &PlantParams,
+    q: &Vector3<f64>,
+    qd: &Vector3<f64>,
+) -> (Matrix3<f64>, Vector3<f64>) {
+    let (st, ct) = libm::sincos(q[1]);
+    (
+        mass_matrix_sc(p, q[2], st, ct),
+        bias_forces_sc(p, q, qd, st, ct),
+    )
+}
+
 /// Generalized forces `Q = ((F1 + F2), (L_b/2)(F2 − F1), F_h)` from the net motor forces
 /// `F = (F1, F2)` (N) and the end-effector force `F_h` (N).
 #[inline]
@@ -435,6 +450,19 @@ mod tests {
             kinetic_energy_from_bodies(&p, &s),
             max_relative = 1e-13
         );
+    }
+
+    /// The combined function is the two separate ones, to the bit (one `sincos` shared).
+    #[test]
+    fn mass_matrix_and_bias_forces_equal_the_separate_functions_to_the_bit() {
+        let p = PlantParams::paper_true_bench();
+        for (th, h) in [(0.0, 0.0), (0.03, -0.2), (-1.3, 0.37), (2.9, 1e-9)] {
+            let q = Vector3::new(0.1, th, h);
+            let qd = Vector3::new(0.5, -0.7, 0.9);
+            let (m, c) = mass_matrix_and_bias_forces(&p, &q, &qd);
+            assert_eq!(m, mass_matrix(&p, &q));
+            assert_eq!(c, bias_forces(&p, &q, &qd));
+        }
     }
 
     #[test]

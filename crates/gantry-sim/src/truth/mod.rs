@@ -21,6 +21,7 @@ pub mod drive;
 pub mod encoder;
 pub mod friction;
 pub(crate) mod plant;
+pub(crate) mod solve;
 
 pub use beam_modes::{mode_shape, BeamMode, BeamModes, BeamSection};
 pub use disturbances::{BaseVibration, CableDrag, PayloadChange, TruthDisturbances};

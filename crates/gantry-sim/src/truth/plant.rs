@@ -11,12 +11,15 @@
 //! force.
 
 use gantry_core::control::Signals;
-use gantry_core::model::{bias_forces, friction_n, mass_matrix, motor_from_beam};
+use std::cell::Cell;
+
+use gantry_core::model::{friction_n, mass_matrix_and_bias_forces, motor_from_beam};
 use gantry_core::params::PlantParams;
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::Vector3;
 
 use super::beam_modes::mode_shape;
 use super::friction::{FrictionModel, StictionParams};
+use super::solve::{self, Augmented};
 use super::TruthConfig;
 use crate::config::{EndEffectorMotion, SimConfig};
 use crate::engine::{check_state, diverged, end_effector_at, DistGen, Drive, STATE_NAMES};
@@ -37,9 +40,6 @@ const MAX_EVENTS_PER_SUBSTEP: u32 = 16;
 /// A located crossing is accepted when the motor's speed there is below this, m/s.
 const EVENT_SPEED_TOL_MPS: f64 = 1e-11;
 
-type Mat8 = SMatrix<f64, 8, 8>;
-type Vec8 = SVector<f64, 8>;
-
 /// Everything held over one sample interval, plus the stick state.
 pub(crate) struct Ctx<'a> {
     pub p: PlantParams,
@@ -59,6 +59,51 @@ pub(crate) struct Ctx<'a> {
     pub stuck: [bool; 2],
     /// Direction of motion `±1` of a slipping motor (kept across `v = 0`).
     pub dir: [f64; 2],
+    /// How the augmented system is solved.
+    pub solver: Solver,
+    /// The terms that depend on time only, at the last time evaluated (RK4's midpoint stages
+    /// share a time, and so do a sub-step's end and the next one's start).
+    pub time_memo: Cell<Option<TimeTerms>>,
+    /// The terms that depend on `h` only, at the last `h` evaluated (`h` is held or prescribed
+    /// in most runs).
+    pub modal_memo: Cell<Option<ModalTerms>>,
+}
+
+/// How [`Ctx::eval`] solves the augmented system.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Solver {
+    /// Cholesky of the mass block and the Schur complement of the stuck constraints
+    /// ([`solve::structured`]).
+    Structured,
+    /// The dense 8×8 LU of before issue 10, the reference of the tests.
+    #[cfg(test)]
+    DenseLu,
+}
+
+/// The inputs of an evaluation that depend on time only (computed once per distinct time;
+/// the same expressions, so the same bits, as computing them at every evaluation).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TimeTerms {
+    /// The time they are of, s.
+    t: f64,
+    eei: EndEffectorInput,
+    /// Lagged commands, N.
+    f_lag: [f64; 2],
+    /// Motor disturbances `d_i(t)`, N (without the cable drag, which depends on position).
+    dist_n: [f64; 2],
+}
+
+/// The modes' terms that depend on the end-effector offset `h` only.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ModalTerms {
+    /// The offset they are of, m.
+    h: f64,
+    /// Mode shape `φ(h)`.
+    phi: f64,
+    /// `m_j + mh·φ²`, kg (0 for a mode that is off).
+    mjj: [f64; 2],
+    /// Damping `2ζ_j·√(k_j·(m_j + mh·φ²))`, N·s/m (0 for a mode that is off).
+    damping: [f64; 2],
 }
 
 /// One evaluation of the dynamics.
@@ -70,7 +115,7 @@ pub(crate) struct Eval {
     pub friction: [f64; 2],
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
     /// Lagged command at time `t`: `u + (F0 − u)·e^(−(t − t_k)/τ)`.
     #[inline]
     pub fn f_lag(&self, t: f64) -> [f64; 2] {
@@ -86,12 +131,59 @@ impl Ctx<'_> {
         }
     }
 
+    /// [`TimeTerms`] at `t`, from the memo when `t` is the last time asked for.
+    #[inline]
+    fn time_terms(&self, t: f64) -> TimeTerms {
+        if let Some(tt) = self.time_memo.get() {
+            if tt.t.to_bits() == t.to_bits() {
+                return tt;
+            }
+        }
+        let tt = TimeTerms {
+            t,
+            eei: end_effector_at(self.ee, t),
+            f_lag: self.f_lag(t),
+            dist_n: [self.dist[0].at(t), self.dist[1].at(t)],
+        };
+        self.time_memo.set(Some(tt));
+        tt
+    }
+
+    /// [`ModalTerms`] at `h`, from the memo when `h` is the last offset asked for.
+    #[inline]
+    fn modal_terms(&self, h: f64) -> ModalTerms {
+        if let Some(mt) = self.modal_memo.get() {
+            if mt.h.to_bits() == h.to_bits() {
+                return mt;
+            }
+        }
+        let phi = mode_shape(h, self.p.lb_m);
+        let mh = self.p.mh_kg;
+        let mut mjj = [0.0; 2];
+        let mut damping = [0.0; 2];
+        for (j, mode) in self.truth.beam.modes().iter().enumerate() {
+            if let Some(md) = mode {
+                mjj[j] = md.modal_mass_kg + mh * phi * phi;
+                damping[j] = 2.0 * md.damping_ratio * (md.stiffness_n_per_m * mjj[j]).sqrt();
+            }
+        }
+        let mt = ModalTerms {
+            h,
+            phi,
+            mjj,
+            damping,
+        };
+        self.modal_memo.set(Some(mt));
+        mt
+    }
+
     /// Derivative and forces at `(t, y)` with the current stick flags.
     pub fn eval(&self, t: f64, y: &[f64; NT]) -> Eval {
         let p = &self.p;
         let lb = p.lb_m;
         let l = 0.5 * lb;
-        let eei = end_effector_at(self.ee, t);
+        let tt = self.time_terms(t);
+        let eei = tt.eei;
         let (h, hd, hdd) = match eei {
             EndEffectorInput::Prescribed {
                 h_m,
@@ -104,7 +196,7 @@ impl Ctx<'_> {
         let qd = Vector3::new(y[3], y[4], hd);
         let x = motor_from_beam(lb, y[0], y[1]);
         let v = motor_from_beam(lb, y[3], y[4]);
-        let f_lag = self.f_lag(t);
+        let f_lag = tt.f_lag;
         let drive = &self.truth.drive;
         let mut net = [0.0; 2];
         let mut friction = [0.0; 2];
@@ -114,7 +206,7 @@ impl Ctx<'_> {
         };
         let cable = self.truth.disturbances.cable;
         for i in 0..2 {
-            let mut d = self.dist[i].at(t);
+            let mut d = tt.dist_n[i];
             if i == 0 {
                 if let Some(c) = &cable {
                     d += c.at(x[0]);
@@ -128,13 +220,12 @@ impl Ctx<'_> {
             friction[i] = fr;
             net[i] = drive.force_n(i, f_lag[i], x[i]) - fr - d;
         }
-        let m3 = mass_matrix(p, &q);
-        let c3 = bias_forces(p, &q, &qd);
-        let mut m = Mat8::zeros();
-        let mut b = Vec8::zeros();
+        let (m3, c3) = mass_matrix_and_bias_forces(p, &q, &qd);
+        let mut m = [[0.0; 5]; 5];
+        let mut b = [0.0; 5];
         for r in 0..3 {
             for c in 0..3 {
-                m[(r, c)] = m3[(r, c)];
+                m[r][c] = m3[(r, c)];
             }
         }
         b[0] = net[0] + net[1] - c3[0];
@@ -143,56 +234,48 @@ impl Ctx<'_> {
         if let EndEffectorInput::Force { force_n } = eei {
             b[2] += force_n;
         }
-        let phi = mode_shape(h, lb);
+        let mt = self.modal_terms(h);
         let mh = p.mh_kg;
+        let phi = mt.phi;
         let modes = self.truth.beam.modes();
         for (j, mode) in modes.iter().enumerate() {
             let r = 3 + j;
             match mode {
                 Some(md) => {
-                    let mjj = md.modal_mass_kg + mh * phi * phi;
-                    m[(r, r)] = mjj;
-                    m[(0, r)] = md.coupling_kg + mh * phi;
-                    m[(r, 0)] = m[(0, r)];
-                    m[(1, r)] = mh * phi * h;
-                    m[(r, 1)] = m[(1, r)];
-                    let c = 2.0 * md.damping_ratio * (md.stiffness_n_per_m * mjj).sqrt();
-                    b[r] = -md.stiffness_n_per_m * y[6 + j] - c * y[8 + j];
+                    m[r][r] = mt.mjj[j];
+                    m[0][r] = md.coupling_kg + mh * phi;
+                    m[r][0] = m[0][r];
+                    m[1][r] = mh * phi * h;
+                    m[r][1] = m[1][r];
+                    b[r] = -md.stiffness_n_per_m * y[6 + j] - mt.damping[j] * y[8 + j];
                 }
-                None => m[(r, r)] = 1.0,
+                None => m[r][r] = 1.0,
             }
         }
         if modes[0].is_some() && modes[1].is_some() {
-            m[(3, 4)] = mh * phi * phi;
-            m[(4, 3)] = m[(3, 4)];
+            m[3][4] = mh * phi * phi;
+            m[4][3] = m[3][4];
         }
         if self.base_mps2 != 0.0 {
             for r in 0..5 {
-                b[r] -= self.base_mps2 * m[(r, 0)];
+                b[r] -= self.base_mps2 * m[r][0];
             }
         }
-        // Constraint rows 5 (h), 6 (motor 1 stuck), 7 (motor 2 stuck); inactive: μ = 0.
-        match hdd {
-            Some(a) => {
-                m[(5, 2)] = 1.0;
-                m[(2, 5)] = 1.0;
-                b[5] = a;
-            }
-            None => m[(5, 5)] = 1.0,
+        // Constraints: h prescribed (multiplier −F_h) and each stuck motor (multiplier: the
+        // holding friction force); see `super::solve`.
+        let sys = Augmented {
+            m,
+            b,
+            hdd_mps2: hdd,
+            stuck: self.stuck,
+            half_lb_m: l,
+        };
+        let z = match self.solver {
+            Solver::Structured => solve::structured(&sys),
+            #[cfg(test)]
+            Solver::DenseLu => solve::dense_lu(&sys),
         }
-        for i in 0..2 {
-            let r = 6 + i;
-            if self.stuck[i] {
-                let g = if i == 0 { -l } else { l };
-                m[(r, 0)] = 1.0;
-                m[(0, r)] = 1.0;
-                m[(r, 1)] = g;
-                m[(1, r)] = g;
-            } else {
-                m[(r, r)] = 1.0;
-            }
-        }
-        let z = m.lu().solve(&b).unwrap_or(Vec8::repeat(f64::NAN));
+        .unwrap_or([f64::NAN; 8]);
         for i in 0..2 {
             if self.stuck[i] {
                 friction[i] = z[6 + i];
@@ -413,6 +496,16 @@ pub(crate) fn simulate_truth(
     drive: Drive<'_>,
     sink: &mut dyn Sink,
 ) -> Result<(), SimError> {
+    simulate_truth_with(cfg, drive, sink, Solver::Structured)
+}
+
+/// [`simulate_truth`] with the augmented system solved by `solver` (the tests compare solves).
+fn simulate_truth_with(
+    cfg: &SimConfig,
+    drive: Drive<'_>,
+    sink: &mut dyn Sink,
+    solver: Solver,
+) -> Result<(), SimError> {
     let truth = &cfg.truth;
     let p0 = cfg.plant;
     let lb = p0.lb_m;
@@ -557,6 +650,9 @@ pub(crate) fn simulate_truth(
             stiction,
             stuck,
             dir,
+            solver,
+            time_memo: Cell::new(None),
+            modal_memo: Cell::new(None),
         };
         ctx.release(t, &y);
         let e0 = ctx.eval(t, &y);
@@ -693,6 +789,9 @@ mod tests {
             stiction: None,
             stuck: [false; 2],
             dir: [1.0; 2],
+            solver: Solver::Structured,
+            time_memo: Cell::new(None),
+            modal_memo: Cell::new(None),
         };
         let mut y = [0.0; NT];
         y[2] = 0.1;
