@@ -842,4 +842,305 @@ mod tests {
         // leaves in the undamped rigid yaw mode (kr).
         assert!(lost > 0.5 && lost <= 1.0 + 1e-6, "lost {lost}");
     }
+
+    // ---- The structured solve against the dense 8×8 LU it replaced (issue 10). ----
+
+    use crate::profile::ForceProfile;
+    use gantry_core::trajectory::RampedSine;
+    use proptest::prelude::*;
+
+    /// Largest normwise relative difference `max_k |a_k − b_k| / max_k |b_k|` (0 when `b` is 0).
+    fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+        let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = a
+            .iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        if scale == 0.0 {
+            diff
+        } else {
+            diff / scale
+        }
+    }
+
+    /// One evaluation of the realistic truth plant with both solves: the largest difference of
+    /// the accelerations `(ẍ, θ̈, ḧ, η̈_b, η̈_t)` relative to their scale (see below), and the
+    /// normwise relative difference of the forces `(F_h, f_1, f_2)`.
+    #[allow(clippy::too_many_arguments)]
+    fn eval_both(
+        y: [f64; NT],
+        t: f64,
+        stuck: [bool; 2],
+        modes: u8,
+        prescribed: bool,
+        u: [f64; 2],
+        base_mps2: f64,
+    ) -> (f64, f64) {
+        let mut truth = TruthConfig::realistic();
+        let d = BeamModes::derived();
+        truth.beam = BeamModes {
+            bending: if modes & 1 != 0 { d.bending } else { None },
+            torsion: if modes & 2 != 0 { d.torsion } else { None },
+        };
+        let ee = if prescribed {
+            EndEffectorMotion::Prescribed(Trajectory::Sine(RampedSine {
+                amplitude_m: 0.3,
+                frequency_hz: 1.7,
+                phase_rad: 0.4,
+                ramp_s: 0.0,
+                offset_m: 0.05,
+            }))
+        } else {
+            EndEffectorMotion::Force(ForceProfile::Constant { force_n: 37.0 })
+        };
+        let dist = [
+            DistGen::new(Disturbance::None, 5e-4),
+            DistGen::new(Disturbance::None, 5e-4),
+        ];
+        let FrictionModel::Stiction(s) = truth.friction else {
+            unreachable!("the realistic truth plant has stiction")
+        };
+        let ctx = |solver, stuck| Ctx {
+            p: PlantParams::paper_true_bench(),
+            truth: &truth,
+            ee: &ee,
+            dist: &dist,
+            base_mps2,
+            u,
+            f0: [0.5 * u[0], -0.3 * u[1]],
+            t_k: t - 1e-4,
+            inv_tau: Some(2.0 * std::f64::consts::PI * 1000.0),
+            stiction: Some(s),
+            stuck,
+            dir: [1.0, -1.0],
+            solver,
+            time_memo: Cell::new(None),
+            modal_memo: Cell::new(None),
+        };
+        let a = ctx(Solver::Structured, stuck).eval(t, &y);
+        let b = ctx(Solver::DenseLu, stuck).eval(t, &y);
+        let acc = |e: &Eval| [e.d[3], e.d[4], e.d[5], e.d[8], e.d[9]];
+        let forces = |e: &Eval| [e.f_h, e.friction[0], e.friction[1]];
+        assert!(acc(&b).iter().all(|v| v.is_finite()), "dense LU failed");
+        // Scale of the accelerations: the larger of the solution's and of the accelerations
+        // the same forces give with no motor stuck. With both motors stuck ẍ = θ̈ = 0 exactly
+        // and a prescribed ḧ can be small, so the solution alone can be far smaller than the
+        // terms its round-off comes from (measured: |ẍ|, |θ̈| ≈ 1e-11 m/s² from both solves,
+        // against ḧ = 0.1 m/s²).
+        let free = ctx(Solver::DenseLu, [false; 2]).eval(t, &y);
+        let scale = acc(&b)
+            .iter()
+            .chain(&acc(&free))
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = acc(&a)
+            .iter()
+            .zip(&acc(&b))
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        (diff / scale, rel_diff(&forces(&a), &forces(&b)))
+    }
+
+    fn state() -> impl Strategy<Value = [f64; NT]> {
+        (
+            (-0.5..0.5f64, -0.3..0.3f64, -0.5..0.5f64),
+            (-1.0..1.0f64, -2.0..2.0f64, -1.0..1.0f64),
+            (-1e-4..1e-4f64, -1e-4..1e-4f64, -0.1..0.1f64, -0.1..0.1f64),
+        )
+            .prop_map(|((x, th, h), (xd, thd, hd), (eb, et, ebd, etd))| {
+                [x, th, h, xd, thd, hd, eb, et, ebd, etd]
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        /// Per evaluation, over random states, end-effector offsets, velocities, modes,
+        /// constraint activity (h prescribed or force-driven, 0–2 stuck motors), commands and
+        /// base accelerations: the structured solve gives the dense LU's accelerations and
+        /// constraint forces to 1e-10 (relative, see `eval_both`; the largest measured is
+        /// printed by `structured_solve_largest_difference_from_dense_lu`).
+        #[test]
+        fn structured_solve_matches_dense_lu_per_evaluation(
+            y in state(),
+            t in 0.0..5.0f64,
+            stuck in (any::<bool>(), any::<bool>()),
+            modes in 0u8..4,
+            prescribed in any::<bool>(),
+            u in (-500.0..500.0f64, -500.0..500.0f64),
+            base in -0.1..0.1f64,
+        ) {
+            let (da, df) = eval_both(y, t, [stuck.0, stuck.1], modes, prescribed, [u.0, u.1], base);
+            prop_assert!(da <= 1e-10, "accelerations differ by {da:e} (relative)");
+            prop_assert!(df <= 1e-10, "constraint forces differ by {df:e} (relative)");
+        }
+    }
+
+    /// A deterministic sweep of the same comparison that prints the largest difference seen (the
+    /// figure quoted in `docs/PERFORMANCE.md`) and bounds it tighter: 1e-13.
+    #[test]
+    fn structured_solve_largest_difference_from_dense_lu() {
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |lo: f64, hi: f64| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            lo + (hi - lo) * ((rng >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut worst_a, mut worst_f) = (0.0f64, 0.0f64);
+        for k in 0..4000u32 {
+            let y = [
+                next(-0.5, 0.5),
+                next(-0.3, 0.3),
+                next(-0.5, 0.5),
+                next(-1.0, 1.0),
+                next(-2.0, 2.0),
+                next(-1.0, 1.0),
+                next(-1e-4, 1e-4),
+                next(-1e-4, 1e-4),
+                next(-0.1, 0.1),
+                next(-0.1, 0.1),
+            ];
+            let stuck = [k & 1 != 0, k & 2 != 0];
+            let modes = ((k >> 2) & 3) as u8;
+            let prescribed = k & 16 != 0;
+            let u = [next(-500.0, 500.0), next(-500.0, 500.0)];
+            let (da, df) = eval_both(
+                y,
+                next(0.0, 5.0),
+                stuck,
+                modes,
+                prescribed,
+                u,
+                next(-0.1, 0.1),
+            );
+            worst_a = worst_a.max(da);
+            worst_f = worst_f.max(df);
+        }
+        println!("largest relative difference, accelerations {worst_a:e}, forces {worst_f:e}");
+        assert!(
+            worst_a <= 1e-13 && worst_f <= 1e-13,
+            "{worst_a:e}, {worst_f:e}"
+        );
+    }
+
+    /// A singular or non-finite system gives non-finite accelerations (which stop a run with a
+    /// located "diverged" error), never a panic; an indefinite mass block is refused.
+    #[test]
+    fn structured_solve_refuses_singular_and_non_finite_systems() {
+        let mut m = [[0.0; 5]; 5];
+        for (r, row) in m.iter_mut().enumerate() {
+            row[r] = 1.0;
+        }
+        let ok = solve::Augmented {
+            m,
+            b: [1.0, 2.0, 3.0, 4.0, 5.0],
+            hdd_mps2: None,
+            stuck: [true, true],
+            half_lb_m: 0.4,
+        };
+        assert!(solve::structured(&ok).is_some());
+        let mut singular = ok;
+        singular.m[3][3] = 0.0;
+        assert!(solve::structured(&singular).is_none());
+        let mut indefinite = ok;
+        indefinite.m[0][1] = 2.0;
+        indefinite.m[1][0] = 2.0;
+        assert!(solve::structured(&indefinite).is_none());
+        let mut degenerate = ok;
+        degenerate.half_lb_m = 0.0; // both stuck constraints the same row: S singular
+        assert!(solve::structured(&degenerate).is_none());
+        let mut nan = ok;
+        nan.m[2][2] = f64::NAN;
+        assert!(solve::structured(&nan).is_none());
+        let mut nan_rhs = ok;
+        nan_rhs.b[0] = f64::NAN;
+        let z = solve::structured(&nan_rhs).unwrap_or([f64::NAN; 8]);
+        assert!(z[0].is_nan());
+    }
+
+    /// RMS and largest `|e_s|`, `|e_x|` of a run, m.
+    #[derive(Debug, Default)]
+    struct Errors {
+        n: usize,
+        sum_es2: f64,
+        sum_ex2: f64,
+        max_es: f64,
+        max_ex: f64,
+        last: Option<Sample>,
+    }
+
+    impl Sink for Errors {
+        fn push(&mut self, s: &Sample) {
+            self.n += 1;
+            self.sum_es2 += s.e_s * s.e_s;
+            self.sum_ex2 += s.e_x * s.e_x;
+            self.max_es = self.max_es.max(s.e_s.abs());
+            self.max_ex = self.max_ex.max(s.e_x.abs());
+            self.last = Some(*s);
+        }
+    }
+
+    impl Errors {
+        fn figures(&self) -> [f64; 4] {
+            let n = self.n as f64;
+            [
+                (self.sum_es2 / n).sqrt(),
+                self.max_es,
+                (self.sum_ex2 / n).sqrt(),
+                self.max_ex,
+            ]
+        }
+    }
+
+    /// A 2 s run of the realistic bench (`gantry paper --bench realistic`'s plant, ARSCR, S1)
+    /// with both solves. The per-evaluation differences (≤ 1e-14 relative) are amplified by the
+    /// closed loop only where a difference moves a 1 µm encoder count or a stick–slip decision,
+    /// so the trajectories are not equal to the bit; what is asserted is that the run's metrics
+    /// (RMS and largest e_s, e_x) agree to 1 % of each metric plus 0.1 µm (a tenth of an
+    /// encoder count), and the final states to 1 µm. Measured: see the printed line and
+    /// `docs/PERFORMANCE.md`.
+    #[test]
+    fn realistic_run_metrics_agree_between_structured_solve_and_dense_lu() {
+        use gantry_core::control::{AnyController, Arscr, ArscrParams};
+        let cfg = SimConfig {
+            plant: PlantParams::paper_true_bench(),
+            duration_s: 2.0,
+            ..SimConfig::realistic()
+        };
+        cfg.validate().expect("the realistic bench is valid");
+        let run = |solver| {
+            let mut c: AnyController = Arscr::new(ArscrParams::bench(), cfg.limits)
+                .expect("ARSCR bench parameters")
+                .into();
+            let mut e = Errors::default();
+            simulate_truth_with(&cfg, Drive::Closed(&mut c), &mut e, solver)
+                .expect("the realistic run completes");
+            e
+        };
+        let a = run(Solver::Structured);
+        let b = run(Solver::DenseLu);
+        assert_eq!(a.n, b.n);
+        let (fa, fb) = (a.figures(), b.figures());
+        let names = ["rms e_s", "max e_s", "rms e_x", "max e_x"];
+        for k in 0..4 {
+            let d = (fa[k] - fb[k]).abs();
+            println!(
+                "{}: structured {:.6e} m, dense LU {:.6e} m, difference {:.3e} m ({:.3e} relative)",
+                names[k],
+                fa[k],
+                fb[k],
+                d,
+                d / fb[k]
+            );
+            assert!(d <= 0.01 * fb[k] + 1e-7, "{} differs by {d:e} m", names[k]);
+        }
+        let (la, lb) = (a.last.expect("samples"), b.last.expect("samples"));
+        for (name, x, y) in [("x1", la.x1, lb.x1), ("x2", la.x2, lb.x2)] {
+            println!("final {name}: difference {:.3e} m", (x - y).abs());
+            assert!(
+                (x - y).abs() <= 1e-6,
+                "final {name} differs by {:e} m",
+                (x - y).abs()
+            );
+        }
+    }
 }
