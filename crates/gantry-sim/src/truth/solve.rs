@@ -15,6 +15,9 @@
 //! singular `S`, gives `None`: the caller turns it into non-finite accelerations, which stop
 //! the run with a located "diverged" error, as the LU's failure did.
 
+// Dense linear algebra on fixed 5×5 arrays reads as the textbook's index loops.
+#![allow(clippy::needless_range_loop)]
+
 /// One evaluation's augmented system, as the plant builds it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Augmented {
@@ -77,8 +80,7 @@ pub(crate) fn structured(sys: &Augmented) -> Option<Solution> {
         for k in 0..j {
             d -= a[j][k] * a[j][k];
         }
-        // `!(d > …)` also rejects NaN.
-        if !(d > PIVOT_REL_TOL * a[j][j].abs()) || !d.is_finite() {
+        if !above(d, PIVOT_REL_TOL * a[j][j].abs()) {
             return None;
         }
         let ljj = d.sqrt();
@@ -120,7 +122,7 @@ pub(crate) fn structured(sys: &Augmented) -> Option<Solution> {
         [true, true] => {
             let (s00, s01, s11) = (dot(&y[0], &y[0]), dot(&y[0], &y[1]), dot(&y[1], &y[1]));
             let det = s00 * s11 - s01 * s01;
-            if !(det > PIVOT_REL_TOL * s00 * s11) || !det.is_finite() {
+            if !above(det, PIVOT_REL_TOL * s00 * s11) {
                 return None;
             }
             let (r0, r1) = (ga(0, &acc), ga(1, &acc));
@@ -129,7 +131,7 @@ pub(crate) fn structured(sys: &Augmented) -> Option<Solution> {
         _ => {
             let i = if active[0] { 0 } else { 1 };
             let s = dot(&y[i], &y[i]);
-            if !(s > 0.0) || !s.is_finite() {
+            if !above(s, 0.0) {
                 return None;
             }
             mu[i] = ga(i, &acc) / s;
@@ -157,6 +159,12 @@ pub(crate) fn structured(sys: &Augmented) -> Option<Solution> {
         None => 0.0,
     };
     Some([acc[0], acc[1], acc[2], acc[3], acc[4], mu_h, mu[0], mu[1]])
+}
+
+/// `v` is finite and greater than `floor` (false for NaN).
+#[inline(always)]
+fn above(v: f64, floor: f64) -> bool {
+    v > floor && v.is_finite()
 }
 
 /// `L⁻¹·v` for the Cholesky factor in the lower triangle of `l`.
