@@ -1,7 +1,8 @@
 //! The truth plant's dynamics and its sampled-data loop.
 //!
 //! State `y = (x, θ, h, ẋ, θ̇, ḣ, η_b, η_t, η̇_b, η̇_t)`. Per derivative evaluation the
-//! accelerations solve the coupled system `M_aug·z + Gᵀμ = rhs`, `G·z = g` (an 8×8 LU): `M_aug`
+//! accelerations solve the coupled system `M_aug·z + Gᵀμ = rhs`, `G·z = g` ([`super::solve`]:
+//! Cholesky of `M_aug` and the Schur complement of the constraints): `M_aug`
 //! is the core's 3×3 mass matrix bordered by the two modes ([`super::beam_modes`]), the rows of
 //! `G` are the active constraints — `ḧ` prescribed (multiplier `−F_h`) and, for each stuck
 //! motor `i`, `ẍ_i = 0` (multiplier: the friction force holding it). Between events the
