@@ -87,6 +87,7 @@ pub(crate) enum Solver {
 pub(crate) struct TimeTerms {
     /// The time they are of, s.
     t: f64,
+    /// The end-effector's prescribed motion or force at `t`.
     eei: EndEffectorInput,
     /// Lagged commands, N.
     f_lag: [f64; 2],
