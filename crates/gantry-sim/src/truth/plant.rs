@@ -1145,4 +1145,47 @@ mod tests {
             );
         }
     }
+
+    /// A realistic run driven unstable (negative damping, no force limit) stops with a located
+    /// `diverged` error naming a signal and a time inside the run — with the structured solve
+    /// in the loop as the states grow, and no panic.
+    #[test]
+    fn realistic_run_driven_unstable_stops_with_a_located_divergence() {
+        use gantry_core::control::{Command, Controller, Measurement};
+        use gantry_core::trajectory::RefSample;
+        struct NegativeDamping;
+        impl Controller for NegativeDamping {
+            fn update(&mut self, _t: f64, m: &Measurement, _r: &RefSample) -> Command {
+                Command {
+                    u_n: [2e4 * m.v_mps[0], 2e4 * m.v_mps[1]],
+                }
+            }
+            fn reset(&mut self) {}
+            fn signals(&self) -> Signals {
+                Signals::default()
+            }
+            fn name(&self) -> &'static str {
+                "negative-damping"
+            }
+        }
+        let mut cfg = SimConfig {
+            duration_s: 5.0,
+            ..SimConfig::realistic()
+        };
+        cfg.limits.peak_n = [1e12; 2];
+        cfg.initial.xd_mps = 0.1;
+        cfg.validate().expect("valid configuration");
+        let mut c = NegativeDamping;
+        let mut e = Errors::default();
+        match simulate_truth_with(&cfg, Drive::Closed(&mut c), &mut e, Solver::Structured) {
+            Err(SimError::Diverged(d)) => {
+                println!("diverged: {} = {:e} at {} s", d.signal, d.value, d.t_s);
+                assert!(!d.signal.is_empty());
+                assert!(d.t_s > 0.0 && d.t_s < cfg.duration_s, "at {} s", d.t_s);
+                assert!(e.n > 0, "samples before the divergence were handed on");
+            }
+            Err(other) => panic!("expected a divergence, got {other}"),
+            Ok(()) => panic!("expected a divergence, the run finished"),
+        }
+    }
 }
