@@ -1,7 +1,8 @@
 //! The truth plant's dynamics and its sampled-data loop.
 //!
 //! State `y = (x, θ, h, ẋ, θ̇, ḣ, η_b, η_t, η̇_b, η̇_t)`. Per derivative evaluation the
-//! accelerations solve the coupled system `M_aug·z + Gᵀμ = rhs`, `G·z = g` (an 8×8 LU): `M_aug`
+//! accelerations solve the coupled system `M_aug·z + Gᵀμ = rhs`, `G·z = g` ([`super::solve`]:
+//! Cholesky of `M_aug` and the Schur complement of the constraints): `M_aug`
 //! is the core's 3×3 mass matrix bordered by the two modes ([`super::beam_modes`]), the rows of
 //! `G` are the active constraints — `ḧ` prescribed (multiplier `−F_h`) and, for each stuck
 //! motor `i`, `ẍ_i = 0` (multiplier: the friction force holding it). Between events the
@@ -11,12 +12,15 @@
 //! force.
 
 use gantry_core::control::Signals;
-use gantry_core::model::{bias_forces, friction_n, mass_matrix, motor_from_beam};
+use std::cell::Cell;
+
+use gantry_core::model::{friction_n, mass_matrix_and_bias_forces, motor_from_beam};
 use gantry_core::params::PlantParams;
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::Vector3;
 
 use super::beam_modes::mode_shape;
 use super::friction::{FrictionModel, StictionParams};
+use super::solve::{self, Augmented};
 use super::TruthConfig;
 use crate::config::{EndEffectorMotion, SimConfig};
 use crate::engine::{check_state, diverged, end_effector_at, DistGen, Drive, STATE_NAMES};
@@ -37,9 +41,6 @@ const MAX_EVENTS_PER_SUBSTEP: u32 = 16;
 /// A located crossing is accepted when the motor's speed there is below this, m/s.
 const EVENT_SPEED_TOL_MPS: f64 = 1e-11;
 
-type Mat8 = SMatrix<f64, 8, 8>;
-type Vec8 = SVector<f64, 8>;
-
 /// Everything held over one sample interval, plus the stick state.
 pub(crate) struct Ctx<'a> {
     pub p: PlantParams,
@@ -59,6 +60,52 @@ pub(crate) struct Ctx<'a> {
     pub stuck: [bool; 2],
     /// Direction of motion `±1` of a slipping motor (kept across `v = 0`).
     pub dir: [f64; 2],
+    /// How the augmented system is solved.
+    pub solver: Solver,
+    /// The terms that depend on time only, at the last time evaluated (RK4's midpoint stages
+    /// share a time, and so do a sub-step's end and the next one's start).
+    pub time_memo: Cell<Option<TimeTerms>>,
+    /// The terms that depend on `h` only, at the last `h` evaluated (`h` is held or prescribed
+    /// in most runs).
+    pub modal_memo: Cell<Option<ModalTerms>>,
+}
+
+/// How [`Ctx::eval`] solves the augmented system.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Solver {
+    /// Cholesky of the mass block and the Schur complement of the stuck constraints
+    /// ([`solve::structured`]).
+    Structured,
+    /// The dense 8×8 LU of before issue 10, the reference of the tests.
+    #[cfg(test)]
+    DenseLu,
+}
+
+/// The inputs of an evaluation that depend on time only (computed once per distinct time;
+/// the same expressions, so the same bits, as computing them at every evaluation).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TimeTerms {
+    /// The time they are of, s.
+    t: f64,
+    /// The end-effector's prescribed motion or force at `t`.
+    eei: EndEffectorInput,
+    /// Lagged commands, N.
+    f_lag: [f64; 2],
+    /// Motor disturbances `d_i(t)`, N (without the cable drag, which depends on position).
+    dist_n: [f64; 2],
+}
+
+/// The modes' terms that depend on the end-effector offset `h` only.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ModalTerms {
+    /// The offset they are of, m.
+    h: f64,
+    /// Mode shape `φ(h)`.
+    phi: f64,
+    /// `m_j + mh·φ²`, kg (0 for a mode that is off).
+    mjj: [f64; 2],
+    /// Damping `2ζ_j·√(k_j·(m_j + mh·φ²))`, N·s/m (0 for a mode that is off).
+    damping: [f64; 2],
 }
 
 /// One evaluation of the dynamics.
@@ -70,7 +117,7 @@ pub(crate) struct Eval {
     pub friction: [f64; 2],
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
     /// Lagged command at time `t`: `u + (F0 − u)·e^(−(t − t_k)/τ)`.
     #[inline]
     pub fn f_lag(&self, t: f64) -> [f64; 2] {
@@ -86,12 +133,59 @@ impl Ctx<'_> {
         }
     }
 
+    /// [`TimeTerms`] at `t`, from the memo when `t` is the last time asked for.
+    #[inline]
+    fn time_terms(&self, t: f64) -> TimeTerms {
+        if let Some(tt) = self.time_memo.get() {
+            if tt.t.to_bits() == t.to_bits() {
+                return tt;
+            }
+        }
+        let tt = TimeTerms {
+            t,
+            eei: end_effector_at(self.ee, t),
+            f_lag: self.f_lag(t),
+            dist_n: [self.dist[0].at(t), self.dist[1].at(t)],
+        };
+        self.time_memo.set(Some(tt));
+        tt
+    }
+
+    /// [`ModalTerms`] at `h`, from the memo when `h` is the last offset asked for.
+    #[inline]
+    fn modal_terms(&self, h: f64) -> ModalTerms {
+        if let Some(mt) = self.modal_memo.get() {
+            if mt.h.to_bits() == h.to_bits() {
+                return mt;
+            }
+        }
+        let phi = mode_shape(h, self.p.lb_m);
+        let mh = self.p.mh_kg;
+        let mut mjj = [0.0; 2];
+        let mut damping = [0.0; 2];
+        for (j, mode) in self.truth.beam.modes().iter().enumerate() {
+            if let Some(md) = mode {
+                mjj[j] = md.modal_mass_kg + mh * phi * phi;
+                damping[j] = 2.0 * md.damping_ratio * (md.stiffness_n_per_m * mjj[j]).sqrt();
+            }
+        }
+        let mt = ModalTerms {
+            h,
+            phi,
+            mjj,
+            damping,
+        };
+        self.modal_memo.set(Some(mt));
+        mt
+    }
+
     /// Derivative and forces at `(t, y)` with the current stick flags.
     pub fn eval(&self, t: f64, y: &[f64; NT]) -> Eval {
         let p = &self.p;
         let lb = p.lb_m;
         let l = 0.5 * lb;
-        let eei = end_effector_at(self.ee, t);
+        let tt = self.time_terms(t);
+        let eei = tt.eei;
         let (h, hd, hdd) = match eei {
             EndEffectorInput::Prescribed {
                 h_m,
@@ -104,7 +198,7 @@ impl Ctx<'_> {
         let qd = Vector3::new(y[3], y[4], hd);
         let x = motor_from_beam(lb, y[0], y[1]);
         let v = motor_from_beam(lb, y[3], y[4]);
-        let f_lag = self.f_lag(t);
+        let f_lag = tt.f_lag;
         let drive = &self.truth.drive;
         let mut net = [0.0; 2];
         let mut friction = [0.0; 2];
@@ -114,7 +208,7 @@ impl Ctx<'_> {
         };
         let cable = self.truth.disturbances.cable;
         for i in 0..2 {
-            let mut d = self.dist[i].at(t);
+            let mut d = tt.dist_n[i];
             if i == 0 {
                 if let Some(c) = &cable {
                     d += c.at(x[0]);
@@ -128,13 +222,12 @@ impl Ctx<'_> {
             friction[i] = fr;
             net[i] = drive.force_n(i, f_lag[i], x[i]) - fr - d;
         }
-        let m3 = mass_matrix(p, &q);
-        let c3 = bias_forces(p, &q, &qd);
-        let mut m = Mat8::zeros();
-        let mut b = Vec8::zeros();
+        let (m3, c3) = mass_matrix_and_bias_forces(p, &q, &qd);
+        let mut m = [[0.0; 5]; 5];
+        let mut b = [0.0; 5];
         for r in 0..3 {
             for c in 0..3 {
-                m[(r, c)] = m3[(r, c)];
+                m[r][c] = m3[(r, c)];
             }
         }
         b[0] = net[0] + net[1] - c3[0];
@@ -143,56 +236,48 @@ impl Ctx<'_> {
         if let EndEffectorInput::Force { force_n } = eei {
             b[2] += force_n;
         }
-        let phi = mode_shape(h, lb);
+        let mt = self.modal_terms(h);
         let mh = p.mh_kg;
+        let phi = mt.phi;
         let modes = self.truth.beam.modes();
         for (j, mode) in modes.iter().enumerate() {
             let r = 3 + j;
             match mode {
                 Some(md) => {
-                    let mjj = md.modal_mass_kg + mh * phi * phi;
-                    m[(r, r)] = mjj;
-                    m[(0, r)] = md.coupling_kg + mh * phi;
-                    m[(r, 0)] = m[(0, r)];
-                    m[(1, r)] = mh * phi * h;
-                    m[(r, 1)] = m[(1, r)];
-                    let c = 2.0 * md.damping_ratio * (md.stiffness_n_per_m * mjj).sqrt();
-                    b[r] = -md.stiffness_n_per_m * y[6 + j] - c * y[8 + j];
+                    m[r][r] = mt.mjj[j];
+                    m[0][r] = md.coupling_kg + mh * phi;
+                    m[r][0] = m[0][r];
+                    m[1][r] = mh * phi * h;
+                    m[r][1] = m[1][r];
+                    b[r] = -md.stiffness_n_per_m * y[6 + j] - mt.damping[j] * y[8 + j];
                 }
-                None => m[(r, r)] = 1.0,
+                None => m[r][r] = 1.0,
             }
         }
         if modes[0].is_some() && modes[1].is_some() {
-            m[(3, 4)] = mh * phi * phi;
-            m[(4, 3)] = m[(3, 4)];
+            m[3][4] = mh * phi * phi;
+            m[4][3] = m[3][4];
         }
         if self.base_mps2 != 0.0 {
             for r in 0..5 {
-                b[r] -= self.base_mps2 * m[(r, 0)];
+                b[r] -= self.base_mps2 * m[r][0];
             }
         }
-        // Constraint rows 5 (h), 6 (motor 1 stuck), 7 (motor 2 stuck); inactive: μ = 0.
-        match hdd {
-            Some(a) => {
-                m[(5, 2)] = 1.0;
-                m[(2, 5)] = 1.0;
-                b[5] = a;
-            }
-            None => m[(5, 5)] = 1.0,
+        // Constraints: h prescribed (multiplier −F_h) and each stuck motor (multiplier: the
+        // holding friction force); see `super::solve`.
+        let sys = Augmented {
+            m,
+            b,
+            hdd_mps2: hdd,
+            stuck: self.stuck,
+            half_lb_m: l,
+        };
+        let z = match self.solver {
+            Solver::Structured => solve::structured(&sys),
+            #[cfg(test)]
+            Solver::DenseLu => solve::dense_lu(&sys),
         }
-        for i in 0..2 {
-            let r = 6 + i;
-            if self.stuck[i] {
-                let g = if i == 0 { -l } else { l };
-                m[(r, 0)] = 1.0;
-                m[(0, r)] = 1.0;
-                m[(r, 1)] = g;
-                m[(1, r)] = g;
-            } else {
-                m[(r, r)] = 1.0;
-            }
-        }
-        let z = m.lu().solve(&b).unwrap_or(Vec8::repeat(f64::NAN));
+        .unwrap_or([f64::NAN; 8]);
         for i in 0..2 {
             if self.stuck[i] {
                 friction[i] = z[6 + i];
@@ -413,6 +498,16 @@ pub(crate) fn simulate_truth(
     drive: Drive<'_>,
     sink: &mut dyn Sink,
 ) -> Result<(), SimError> {
+    simulate_truth_with(cfg, drive, sink, Solver::Structured)
+}
+
+/// [`simulate_truth`] with the augmented system solved by `solver` (the tests compare solves).
+fn simulate_truth_with(
+    cfg: &SimConfig,
+    drive: Drive<'_>,
+    sink: &mut dyn Sink,
+    solver: Solver,
+) -> Result<(), SimError> {
     let truth = &cfg.truth;
     let p0 = cfg.plant;
     let lb = p0.lb_m;
@@ -557,6 +652,9 @@ pub(crate) fn simulate_truth(
             stiction,
             stuck,
             dir,
+            solver,
+            time_memo: Cell::new(None),
+            modal_memo: Cell::new(None),
         };
         ctx.release(t, &y);
         let e0 = ctx.eval(t, &y);
@@ -693,6 +791,9 @@ mod tests {
             stiction: None,
             stuck: [false; 2],
             dir: [1.0; 2],
+            solver: Solver::Structured,
+            time_memo: Cell::new(None),
+            modal_memo: Cell::new(None),
         };
         let mut y = [0.0; NT];
         y[2] = 0.1;
@@ -742,5 +843,349 @@ mod tests {
         // Starting from rest, the modes' energy goes into damping, apart from what the coupling
         // leaves in the undamped rigid yaw mode (kr).
         assert!(lost > 0.5 && lost <= 1.0 + 1e-6, "lost {lost}");
+    }
+
+    // ---- The structured solve against the dense 8×8 LU it replaced (issue 10). ----
+
+    use crate::profile::ForceProfile;
+    use gantry_core::trajectory::RampedSine;
+    use proptest::prelude::*;
+
+    /// Largest normwise relative difference `max_k |a_k − b_k| / max_k |b_k|` (0 when `b` is 0).
+    fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+        let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = a
+            .iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        if scale == 0.0 {
+            diff
+        } else {
+            diff / scale
+        }
+    }
+
+    /// One evaluation of the realistic truth plant with both solves: the largest difference of
+    /// the accelerations `(ẍ, θ̈, ḧ, η̈_b, η̈_t)` relative to their scale (see below), and the
+    /// normwise relative difference of the forces `(F_h, f_1, f_2)`.
+    #[allow(clippy::too_many_arguments)]
+    fn eval_both(
+        y: [f64; NT],
+        t: f64,
+        stuck: [bool; 2],
+        modes: u8,
+        prescribed: bool,
+        u: [f64; 2],
+        base_mps2: f64,
+    ) -> (f64, f64) {
+        let mut truth = TruthConfig::realistic();
+        let d = BeamModes::derived();
+        truth.beam = BeamModes {
+            bending: if modes & 1 != 0 { d.bending } else { None },
+            torsion: if modes & 2 != 0 { d.torsion } else { None },
+        };
+        let ee = if prescribed {
+            EndEffectorMotion::Prescribed(Trajectory::Sine(RampedSine {
+                amplitude_m: 0.3,
+                frequency_hz: 1.7,
+                phase_rad: 0.4,
+                ramp_s: 0.0,
+                offset_m: 0.05,
+            }))
+        } else {
+            EndEffectorMotion::Force(ForceProfile::Constant { force_n: 37.0 })
+        };
+        let dist = [
+            DistGen::new(Disturbance::None, 5e-4),
+            DistGen::new(Disturbance::None, 5e-4),
+        ];
+        let FrictionModel::Stiction(s) = truth.friction else {
+            unreachable!("the realistic truth plant has stiction")
+        };
+        let ctx = |solver, stuck| Ctx {
+            p: PlantParams::paper_true_bench(),
+            truth: &truth,
+            ee: &ee,
+            dist: &dist,
+            base_mps2,
+            u,
+            f0: [0.5 * u[0], -0.3 * u[1]],
+            t_k: t - 1e-4,
+            inv_tau: Some(2.0 * std::f64::consts::PI * 1000.0),
+            stiction: Some(s),
+            stuck,
+            dir: [1.0, -1.0],
+            solver,
+            time_memo: Cell::new(None),
+            modal_memo: Cell::new(None),
+        };
+        let a = ctx(Solver::Structured, stuck).eval(t, &y);
+        let b = ctx(Solver::DenseLu, stuck).eval(t, &y);
+        let acc = |e: &Eval| [e.d[3], e.d[4], e.d[5], e.d[8], e.d[9]];
+        let forces = |e: &Eval| [e.f_h, e.friction[0], e.friction[1]];
+        assert!(acc(&b).iter().all(|v| v.is_finite()), "dense LU failed");
+        // Scale of the accelerations: the larger of the solution's and of the accelerations
+        // the same forces give with no motor stuck. With both motors stuck ẍ = θ̈ = 0 exactly
+        // and a prescribed ḧ can be small, so the solution alone can be far smaller than the
+        // terms its round-off comes from (measured: |ẍ|, |θ̈| ≈ 1e-11 m/s² from both solves,
+        // against ḧ = 0.1 m/s²).
+        let free = ctx(Solver::DenseLu, [false; 2]).eval(t, &y);
+        let scale = acc(&b)
+            .iter()
+            .chain(&acc(&free))
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = acc(&a)
+            .iter()
+            .zip(&acc(&b))
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        (diff / scale, rel_diff(&forces(&a), &forces(&b)))
+    }
+
+    fn state() -> impl Strategy<Value = [f64; NT]> {
+        (
+            (-0.5..0.5f64, -0.3..0.3f64, -0.5..0.5f64),
+            (-1.0..1.0f64, -2.0..2.0f64, -1.0..1.0f64),
+            (-1e-4..1e-4f64, -1e-4..1e-4f64, -0.1..0.1f64, -0.1..0.1f64),
+        )
+            .prop_map(|((x, th, h), (xd, thd, hd), (eb, et, ebd, etd))| {
+                [x, th, h, xd, thd, hd, eb, et, ebd, etd]
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        /// Per evaluation, over random states, end-effector offsets, velocities, modes,
+        /// constraint activity (h prescribed or force-driven, 0–2 stuck motors), commands and
+        /// base accelerations: the structured solve gives the dense LU's accelerations and
+        /// constraint forces to 1e-10 (relative, see `eval_both`; the largest measured is
+        /// printed by `structured_solve_largest_difference_from_dense_lu`).
+        #[test]
+        fn structured_solve_matches_dense_lu_per_evaluation(
+            y in state(),
+            t in 0.0..5.0f64,
+            stuck in (any::<bool>(), any::<bool>()),
+            modes in 0u8..4,
+            prescribed in any::<bool>(),
+            u in (-500.0..500.0f64, -500.0..500.0f64),
+            base in -0.1..0.1f64,
+        ) {
+            let (da, df) = eval_both(y, t, [stuck.0, stuck.1], modes, prescribed, [u.0, u.1], base);
+            prop_assert!(da <= 1e-10, "accelerations differ by {da:e} (relative)");
+            prop_assert!(df <= 1e-10, "constraint forces differ by {df:e} (relative)");
+        }
+    }
+
+    /// A deterministic sweep of the same comparison that prints the largest difference seen (the
+    /// figure quoted in `docs/PERFORMANCE.md`) and bounds it tighter: 1e-13.
+    #[test]
+    fn structured_solve_largest_difference_from_dense_lu() {
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |lo: f64, hi: f64| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            lo + (hi - lo) * ((rng >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut worst_a, mut worst_f) = (0.0f64, 0.0f64);
+        for k in 0..4000u32 {
+            let y = [
+                next(-0.5, 0.5),
+                next(-0.3, 0.3),
+                next(-0.5, 0.5),
+                next(-1.0, 1.0),
+                next(-2.0, 2.0),
+                next(-1.0, 1.0),
+                next(-1e-4, 1e-4),
+                next(-1e-4, 1e-4),
+                next(-0.1, 0.1),
+                next(-0.1, 0.1),
+            ];
+            let stuck = [k & 1 != 0, k & 2 != 0];
+            let modes = ((k >> 2) & 3) as u8;
+            let prescribed = k & 16 != 0;
+            let u = [next(-500.0, 500.0), next(-500.0, 500.0)];
+            let (da, df) = eval_both(
+                y,
+                next(0.0, 5.0),
+                stuck,
+                modes,
+                prescribed,
+                u,
+                next(-0.1, 0.1),
+            );
+            worst_a = worst_a.max(da);
+            worst_f = worst_f.max(df);
+        }
+        println!("largest relative difference, accelerations {worst_a:e}, forces {worst_f:e}");
+        assert!(
+            worst_a <= 1e-13 && worst_f <= 1e-13,
+            "{worst_a:e}, {worst_f:e}"
+        );
+    }
+
+    /// A singular or non-finite system gives non-finite accelerations (which stop a run with a
+    /// located "diverged" error), never a panic; an indefinite mass block is refused.
+    #[test]
+    fn structured_solve_refuses_singular_and_non_finite_systems() {
+        let mut m = [[0.0; 5]; 5];
+        for (r, row) in m.iter_mut().enumerate() {
+            row[r] = 1.0;
+        }
+        let ok = solve::Augmented {
+            m,
+            b: [1.0, 2.0, 3.0, 4.0, 5.0],
+            hdd_mps2: None,
+            stuck: [true, true],
+            half_lb_m: 0.4,
+        };
+        assert!(solve::structured(&ok).is_some());
+        let mut singular = ok;
+        singular.m[3][3] = 0.0;
+        assert!(solve::structured(&singular).is_none());
+        let mut indefinite = ok;
+        indefinite.m[0][1] = 2.0;
+        indefinite.m[1][0] = 2.0;
+        assert!(solve::structured(&indefinite).is_none());
+        let mut degenerate = ok;
+        degenerate.half_lb_m = 0.0; // both stuck constraints the same row: S singular
+        assert!(solve::structured(&degenerate).is_none());
+        let mut nan = ok;
+        nan.m[2][2] = f64::NAN;
+        assert!(solve::structured(&nan).is_none());
+        let mut nan_rhs = ok;
+        nan_rhs.b[0] = f64::NAN;
+        let z = solve::structured(&nan_rhs).unwrap_or([f64::NAN; 8]);
+        assert!(z[0].is_nan());
+    }
+
+    /// RMS and largest `|e_s|`, `|e_x|` of a run, m.
+    #[derive(Debug, Default)]
+    struct Errors {
+        n: usize,
+        sum_es2: f64,
+        sum_ex2: f64,
+        max_es: f64,
+        max_ex: f64,
+        last: Option<Sample>,
+    }
+
+    impl Sink for Errors {
+        fn push(&mut self, s: &Sample) {
+            self.n += 1;
+            self.sum_es2 += s.e_s * s.e_s;
+            self.sum_ex2 += s.e_x * s.e_x;
+            self.max_es = self.max_es.max(s.e_s.abs());
+            self.max_ex = self.max_ex.max(s.e_x.abs());
+            self.last = Some(*s);
+        }
+    }
+
+    impl Errors {
+        fn figures(&self) -> [f64; 4] {
+            let n = self.n as f64;
+            [
+                (self.sum_es2 / n).sqrt(),
+                self.max_es,
+                (self.sum_ex2 / n).sqrt(),
+                self.max_ex,
+            ]
+        }
+    }
+
+    /// A 2 s run of the realistic bench (`gantry paper --bench realistic`'s plant, ARSCR, S1)
+    /// with both solves. The per-evaluation differences (≤ 1e-14 relative) are amplified by the
+    /// closed loop only where a difference moves a 1 µm encoder count or a stick–slip decision,
+    /// so the trajectories are not equal to the bit; what is asserted is that the run's metrics
+    /// (RMS and largest e_s, e_x) agree to 1 % of each metric plus 0.1 µm (a tenth of an
+    /// encoder count), and the final states to 1 µm. Measured: see the printed line and
+    /// `docs/PERFORMANCE.md`.
+    #[test]
+    fn realistic_run_metrics_agree_between_structured_solve_and_dense_lu() {
+        use gantry_core::control::{AnyController, Arscr, ArscrParams};
+        let cfg = SimConfig {
+            plant: PlantParams::paper_true_bench(),
+            duration_s: 2.0,
+            ..SimConfig::realistic()
+        };
+        cfg.validate().expect("the realistic bench is valid");
+        let run = |solver| {
+            let mut c: AnyController = Arscr::new(ArscrParams::bench(), cfg.limits)
+                .expect("ARSCR bench parameters")
+                .into();
+            let mut e = Errors::default();
+            simulate_truth_with(&cfg, Drive::Closed(&mut c), &mut e, solver)
+                .expect("the realistic run completes");
+            e
+        };
+        let a = run(Solver::Structured);
+        let b = run(Solver::DenseLu);
+        assert_eq!(a.n, b.n);
+        let (fa, fb) = (a.figures(), b.figures());
+        let names = ["rms e_s", "max e_s", "rms e_x", "max e_x"];
+        for k in 0..4 {
+            let d = (fa[k] - fb[k]).abs();
+            println!(
+                "{}: structured {:.6e} m, dense LU {:.6e} m, difference {:.3e} m ({:.3e} relative)",
+                names[k],
+                fa[k],
+                fb[k],
+                d,
+                d / fb[k]
+            );
+            assert!(d <= 0.01 * fb[k] + 1e-7, "{} differs by {d:e} m", names[k]);
+        }
+        let (la, lb) = (a.last.expect("samples"), b.last.expect("samples"));
+        for (name, x, y) in [("x1", la.x1, lb.x1), ("x2", la.x2, lb.x2)] {
+            println!("final {name}: difference {:.3e} m", (x - y).abs());
+            assert!(
+                (x - y).abs() <= 1e-6,
+                "final {name} differs by {:e} m",
+                (x - y).abs()
+            );
+        }
+    }
+
+    /// A realistic run driven unstable (negative damping, no force limit) stops with a located
+    /// `diverged` error naming a signal and a time inside the run — with the structured solve
+    /// in the loop as the states grow, and no panic.
+    #[test]
+    fn realistic_run_driven_unstable_stops_with_a_located_divergence() {
+        use gantry_core::control::{Command, Controller, Measurement};
+        use gantry_core::trajectory::RefSample;
+        struct NegativeDamping;
+        impl Controller for NegativeDamping {
+            fn update(&mut self, _t: f64, m: &Measurement, _r: &RefSample) -> Command {
+                Command {
+                    u_n: [2e4 * m.v_mps[0], 2e4 * m.v_mps[1]],
+                }
+            }
+            fn reset(&mut self) {}
+            fn signals(&self) -> Signals {
+                Signals::default()
+            }
+            fn name(&self) -> &'static str {
+                "negative-damping"
+            }
+        }
+        let mut cfg = SimConfig {
+            duration_s: 5.0,
+            ..SimConfig::realistic()
+        };
+        cfg.limits.peak_n = [1e12; 2];
+        cfg.initial.xd_mps = 0.1;
+        cfg.validate().expect("valid configuration");
+        let mut c = NegativeDamping;
+        let mut e = Errors::default();
+        match simulate_truth_with(&cfg, Drive::Closed(&mut c), &mut e, Solver::Structured) {
+            Err(SimError::Diverged(d)) => {
+                println!("diverged: {} = {:e} at {} s", d.signal, d.value, d.t_s);
+                assert!(!d.signal.is_empty());
+                assert!(d.t_s > 0.0 && d.t_s < cfg.duration_s, "at {} s", d.t_s);
+                assert!(e.n > 0, "samples before the divergence were handed on");
+            }
+            Err(other) => panic!("expected a divergence, got {other}"),
+            Ok(()) => panic!("expected a divergence, the run finished"),
+        }
     }
 }
