@@ -33,7 +33,11 @@ fn cfg() -> SimConfig {
 }
 
 fn run(sink: &mut dyn Sink) {
-    let cfg = cfg();
+    run_on(&cfg(), sink);
+}
+
+fn run_on(cfg: &SimConfig, sink: &mut dyn Sink) {
+    let cfg = cfg.clone();
     let mut c = Arscr::new(ArscrParams::bench(), cfg.limits).unwrap();
     simulate_into(&cfg, Drive::Closed(&mut c), sink).unwrap();
 }
@@ -67,6 +71,29 @@ fn a_run_without_signal_readers_logs_the_same_bits_and_nan_signals() {
     // The full run has the signals (so the comparison below is not NaN against NaN).
     assert!(full.samples()[100].lambda > 0.0);
     assert!(full.samples()[100].xi_hat[0].is_finite());
+    for (k, (a, b)) in full.samples().iter().zip(lean.samples()).enumerate() {
+        assert_eq!(bits(&without_signals(a)), bits(b), "sample {k}");
+    }
+}
+
+#[test]
+fn the_realistic_bench_without_signal_readers_logs_the_same_bits_and_nan_signals() {
+    let cfg = SimConfig {
+        duration_s: 0.5,
+        ..SimConfig::realistic()
+    };
+    let mut full = SimLog::default();
+    run_on(&cfg, &mut full);
+    let mut lean = NoSignals(SimLog::default());
+    run_on(&cfg, &mut lean);
+    let lean = lean.0;
+    assert_eq!(full.len(), 1001);
+    assert_eq!(full.len(), lean.len());
+    assert!(full.samples()[100].lambda > 0.0);
+    assert!(
+        lean.samples()[100].lambda.is_nan(),
+        "the truth plant did not skip the signals"
+    );
     for (k, (a, b)) in full.samples().iter().zip(lean.samples()).enumerate() {
         assert_eq!(bits(&without_signals(a)), bits(b), "sample {k}");
     }

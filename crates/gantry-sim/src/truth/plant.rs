@@ -577,6 +577,8 @@ fn simulate_truth_with(
     let mut pending = [0.0; 2];
     let mut fault_rt = crate::faults::FaultRuntime::new();
     let mut held: ([f64; 2], Signals) = ([0.0; 2], Signals::default());
+    // Nobody reads the controller's signals: they are not asked for (as in the ideal engine).
+    let want_signals = sink.needs_signals();
 
     for k in 0..=n {
         let t = k as f64 * ts;
@@ -614,7 +616,11 @@ fn simulate_truth_with(
             Drive::Closed(_) if cfg.faults.skips_update(t, ts) => held,
             Drive::Closed(c) => {
                 let u = c.update(t, &meas, &r).u_n;
-                (u, c.signals())
+                if want_signals {
+                    (u, c.signals())
+                } else {
+                    (u, Signals::default())
+                }
             }
             Drive::Open(o) => {
                 let u = o.eval(t);
