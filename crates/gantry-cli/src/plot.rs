@@ -442,18 +442,19 @@ impl Figure {
 
     /// Renders to an SVG document and reports where each panel's parts were drawn.
     pub fn to_svg_with_layout(&self) -> Result<(String, Vec<PanelLayout>)> {
-        let (s, layout) = self.to_svg_unmerged()?;
+        let (s, layout) = self.to_svg_raw(Dashes::Native)?;
         Ok((merge_polylines(&s), layout))
     }
 
-    /// The SVG as plotters writes it, every dash its own element.
-    fn to_svg_unmerged(&self) -> Result<(String, Vec<PanelLayout>)> {
+    /// The SVG as plotters writes it (dashed series as `dashes` says), before
+    /// [`merge_polylines`].
+    fn to_svg_raw(&self, dashes: Dashes) -> Result<(String, Vec<PanelLayout>)> {
         register_fonts();
         let mut s = String::new();
         let layout;
         {
             let root = SVGBackend::with_string(&mut s, self.size_px()).into_drawing_area();
-            layout = self.draw(&root)?;
+            layout = self.draw(&root, dashes)?;
             root.present()
                 .map_err(|e| anyhow!("SVG rendering failed: {e}"))?;
         }
@@ -470,7 +471,11 @@ impl Figure {
         write_png_file(&self.to_svg()?, path).map_err(|e| anyhow!("{}: {e}", self.name))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Vec<PanelLayout>> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        dashes: Dashes,
+    ) -> Result<Vec<PanelLayout>> {
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing {}: {e}", self.name);
         root.fill(&WHITE).map_err(err)?;
         let (w, _) = self.size_px();
@@ -505,7 +510,7 @@ impl Figure {
         let areas = body.split_evenly((rows, cols));
         let mut out = Vec::with_capacity(self.panels.len());
         for (panel, area) in self.panels.iter().zip(areas.iter()) {
-            out.push(draw_panel(area, panel).map_err(|e| anyhow!("{}: {e}", self.name))?);
+            out.push(draw_panel(area, panel, dashes).map_err(|e| anyhow!("{}: {e}", self.name))?);
         }
         Ok(out)
     }
@@ -524,7 +529,8 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
 /// buffer held (a figure's peak memory is its pixmap plus its SVG DOM, not also two copies of
 /// the image).
 pub fn svg_to_png_into<W: std::io::Write>(svg: &str, out: W) -> Result<()> {
-    let pixmap = rasterise(svg)?;
+    // The permit is held until the pixmap is encoded and dropped.
+    let (pixmap, _permit) = rasterise(svg)?;
     encode_png(&pixmap, out).map_err(|e| anyhow!("encoding the PNG: {e}"))
 }
 
@@ -539,19 +545,63 @@ pub fn write_png_file(svg: &str, path: &std::path::Path) -> Result<()> {
     w.flush().map_err(|e| cannot(&e))
 }
 
-fn rasterise(svg: &str) -> Result<resvg::tiny_skia::Pixmap> {
+/// usvg's font database with the embedded DejaVu Sans as `sans-serif`, built once and shared by
+/// every figure (it used to be rebuilt, with a copy of the font, per figure).
+fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
+    use resvg::usvg::fontdb;
+    static DB: std::sync::OnceLock<std::sync::Arc<fontdb::Database>> = std::sync::OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = fontdb::Database::new();
+        db.load_font_source(fontdb::Source::Binary(std::sync::Arc::new(DEJAVU_SANS)));
+        db.set_sans_serif_family("DejaVu Sans");
+        std::sync::Arc::new(db)
+    })
+    .clone()
+}
+
+/// Pixmap bytes (4 per pixel) that may be rasterised at once across threads: a figure waits
+/// while others hold the budget, so the large force figures (up to ≈ 12 MB of pixmap each)
+/// are not held side by side; a figure larger than the budget runs alone.
+pub const RASTER_BUDGET_BYTES: u64 = 12_000_000;
+
+/// The pixmap bytes being rasterised now (see [`RASTER_BUDGET_BYTES`]).
+static RASTER_USED: std::sync::Mutex<u64> = std::sync::Mutex::new(0);
+static RASTER_FREED: std::sync::Condvar = std::sync::Condvar::new();
+
+/// A share of [`RASTER_BUDGET_BYTES`], given back when dropped.
+struct RasterPermit(u64);
+
+impl RasterPermit {
+    /// Waits until `bytes` fit in the budget (or nothing else is being rasterised).
+    fn acquire(bytes: u64) -> Self {
+        // A poisoned lock only means another figure panicked; the count is still right.
+        let mut used = RASTER_USED.lock().unwrap_or_else(|e| e.into_inner());
+        while *used > 0 && *used + bytes > RASTER_BUDGET_BYTES {
+            used = RASTER_FREED.wait(used).unwrap_or_else(|e| e.into_inner());
+        }
+        *used += bytes;
+        Self(bytes)
+    }
+}
+
+impl Drop for RasterPermit {
+    fn drop(&mut self) {
+        let mut used = RASTER_USED.lock().unwrap_or_else(|e| e.into_inner());
+        *used = used.saturating_sub(self.0);
+        RASTER_FREED.notify_all();
+    }
+}
+
+fn rasterise(svg: &str) -> Result<(resvg::tiny_skia::Pixmap, RasterPermit)> {
     use resvg::{tiny_skia, usvg};
-    let mut opt = usvg::Options {
+    let opt = usvg::Options {
         font_family: "DejaVu Sans".into(),
+        fontdb: font_db(),
         ..usvg::Options::default()
     };
-    {
-        let db = opt.fontdb_mut();
-        db.load_font_data(DEJAVU_SANS.to_vec());
-        db.set_sans_serif_family("DejaVu Sans");
-    }
     let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| anyhow!("parsing the SVG: {e}"))?;
     let size = tree.size().to_int_size();
+    let permit = RasterPermit::acquire(u64::from(size.width()) * u64::from(size.height()) * 4);
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| {
         anyhow!(
             "empty or oversized image {}×{}",
@@ -565,7 +615,7 @@ fn rasterise(svg: &str) -> Result<resvg::tiny_skia::Pixmap> {
         tiny_skia::Transform::identity(),
         &mut pixmap.as_mut(),
     );
-    Ok(pixmap)
+    Ok((pixmap, permit))
 }
 
 /// Encodes a pixmap as an 8-bit RGB PNG into `out`, row by row, with the `png` crate's fast
@@ -587,6 +637,11 @@ pub fn encode_png<W: std::io::Write>(pixmap: &resvg::tiny_skia::Pixmap, out: W) 
         for line in pixmap.pixels().chunks(width.max(1)) {
             row.clear();
             for p in line {
+                if p.alpha() == 255 {
+                    // Opaque (every pixel of a figure on white): premultiplied is the colour.
+                    row.extend_from_slice(&[p.red(), p.green(), p.blue()]);
+                    continue;
+                }
                 let c = p.demultiply();
                 let a = u16::from(c.alpha());
                 // Over white: c·a + 255·(1 − a), exact for a = 255.
@@ -700,7 +755,11 @@ pub fn log_ticks_scientific(lo: f64, hi: f64) -> bool {
     !(lo >= 0.01 && hi <= 1e4)
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<PanelLayout> {
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    dashes: Dashes,
+) -> Result<PanelLayout> {
     let (w, h) = area.dim_in_pixel();
     let (ax0, ay0) = area.get_base_pixel();
     let cell = Rect {
@@ -744,10 +803,10 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         let chart = b
             .build_cartesian_2d(xr, yr.log_scale())
             .map_err(|e| anyhow!("{e}"))?;
-        finish_chart(chart, p, k, &y_label, sci_ticks)?
+        finish_chart(chart, p, k, &y_label, sci_ticks, dashes)?
     } else {
         let chart = b.build_cartesian_2d(xr, yr).map_err(|e| anyhow!("{e}"))?;
-        finish_chart(chart, p, k, &y_label, false)?
+        finish_chart(chart, p, k, &y_label, false, dashes)?
     };
     let legend = match legend_area {
         Some(la) => Some(draw_legend(&la, p, placement, &plot)?),
@@ -760,6 +819,39 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         x_range,
         y_label,
     })
+}
+
+/// How dashed series are written into the SVG.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Dashes {
+    /// One `<polyline>` per series with `stroke-dasharray`: the SVG (and the DOM usvg builds
+    /// from it) holds the thinned points only, however long the dashed path is — a noisy
+    /// dashed force curve used to become thousands of elements, more with a longer run.
+    Native,
+    /// Every dash its own element, as plotters' `DashedLineSeries` writes them (the old
+    /// rendering, kept to check that the native dashes draw the same picture).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Elements,
+}
+
+/// Dash length of a dashed series, px.
+const DASH_ON_PX: u32 = 8;
+/// Gap between the dashes of a dashed series, px.
+const DASH_OFF_PX: u32 = 5;
+
+/// The opacity that marks a plotters polyline as a dashed series (an exact binary fraction,
+/// printed as [`DASH_TAG`]; no other figure element uses it): [`merge_polylines`] replaces it by
+/// an opaque stroke with `stroke-dasharray`.
+const DASH_ALPHA: f64 = 0.998046875;
+/// [`DASH_ALPHA`] as plotters' SVG backend writes it.
+const DASH_TAG: &str = "<polyline fill=\"none\" opacity=\"0.998046875\" ";
+/// What [`DASH_TAG`] becomes.
+const DASH_NATIVE: &str = "<polyline fill=\"none\" opacity=\"1\" stroke-dasharray=\"8 5\" ";
+
+/// The style of a natively dashed series: its colour tagged with [`DASH_ALPHA`].
+fn dash_tagged(color: RGBColor, width: u32) -> ShapeStyle {
+    let RGBColor(r, g, b) = color;
+    ShapeStyle::from(&RGBAColor(r, g, b, DASH_ALPHA)).stroke_width(width)
 }
 
 fn stroke(color: RGBColor, width: u32) -> ShapeStyle {
@@ -853,6 +945,7 @@ fn finish_chart<'a, DB, Y>(
     k: f64,
     y_label: &str,
     sci_ticks: bool,
+    dashes: Dashes,
 ) -> Result<Rect>
 where
     DB: DrawingBackend + 'a,
@@ -909,8 +1002,11 @@ where
             .collect();
         // Only the points that change the drawn polyline at the panel's resolution (see
         // `pixel_thin`): the SVG and its PNG hold a few points per pixel column at most.
+        // A natively dashed line is one polyline, so it is thinned like a solid one (the dash
+        // pattern then runs along the thinned path: the same look, a bounded SVG).
+        let native = s.dash == Dash::Dashed && dashes == Dashes::Native;
         let px: Vec<(i32, i32)> = pts.iter().map(|p| chart.backend_coord(p)).collect();
-        let pts: Vec<(f64, f64)> = pixel_thin(&px, s.dash == Dash::Solid)
+        let pts: Vec<(f64, f64)> = pixel_thin(&px, s.dash == Dash::Solid || native)
             .into_iter()
             .map(|i| pts[i])
             .collect();
@@ -919,8 +1015,11 @@ where
             Dash::Solid => chart
                 .draw_series(LineSeries::new(pts, style))
                 .map_err(err)?,
+            Dash::Dashed if native => chart
+                .draw_series(LineSeries::new(pts, dash_tagged(s.color, s.width)))
+                .map_err(err)?,
             Dash::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                .draw_series(DashedLineSeries::new(pts, DASH_ON_PX, DASH_OFF_PX, style))
                 .map_err(err)?,
             Dash::Points => chart
                 .draw_series(
@@ -1012,7 +1111,9 @@ fn split_polyline(line: &str) -> Option<(&str, &str)> {
 /// Joins each run of at least [`MERGE_MIN`] consecutive `<polyline>` elements of one style
 /// (plotters writes every dash of a dashed curve as its own element) into one `<path>` with a
 /// subpath per polyline: the same strokes, so the same picture, in a fraction of the text and
-/// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands).
+/// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands); and
+/// turns the tagged polyline of a dashed series (see [`Dashes::Native`]) into an opaque one with
+/// `stroke-dasharray` (the 8-on/5-off pattern of the legend swatches).
 pub fn merge_polylines(svg: &str) -> String {
     // Lines are read lazily and the output grows as needed: the input can be several MB (a
     // noisy dashed curve), the output is a fraction of it.
@@ -1020,6 +1121,11 @@ pub fn merge_polylines(svg: &str) -> String {
     let mut lines = svg.split_inclusive('\n').peekable();
     let mut run: Vec<&str> = Vec::new();
     while let Some(line) = lines.next() {
+        if let Some(rest) = line.strip_prefix(DASH_TAG) {
+            out.push_str(DASH_NATIVE);
+            out.push_str(rest);
+            continue;
+        }
         let Some((style, _)) = split_polyline(line.trim_end_matches('\n')) else {
             out.push_str(line);
             continue;
@@ -1230,6 +1336,69 @@ mod tests {
         assert_eq!(pixel_thin(&[(1, 1)], false), vec![0]);
     }
 
+    /// Issue 10: `gantry paper`'s memory grew with `--duration` because a noisy dashed force
+    /// curve (a wider min/max envelope per pixel column in a longer run) became ever more dash
+    /// elements. Natively dashed, its SVG is bounded by the pixel columns.
+    #[test]
+    fn dashed_noisy_curve_svg_does_not_grow_with_its_envelope() {
+        let fig = |noise: f64| {
+            let pts: Vec<(f64, f64)> = noisy(8000)
+                .into_iter()
+                .map(|(t, y)| {
+                    (
+                        t,
+                        300.0 * (t * 3.0).sin() + (y - 300.0 * (t * 3.0).sin()) * noise,
+                    )
+                })
+                .collect();
+            Figure::new(
+                "d",
+                "dashes",
+                vec![Panel::new("f", "t (s)", "force (N)")
+                    .x_fixed(0.0, 4.0)
+                    .y_fixed(-2000.0, 2000.0)
+                    .with(Series::dashed("u2", ORANGE, pts))],
+                1,
+                (600, 300),
+            )
+        };
+        let (narrow, wide) = (fig(1.0), fig(8.0));
+        let (a, b) = (narrow.to_svg().unwrap(), wide.to_svg().unwrap());
+        assert_eq!(a.matches("stroke-dasharray=\"8 5\"").count(), 1);
+        assert_eq!(b.matches("stroke-dasharray=\"8 5\"").count(), 1);
+        assert!(!a.contains("0.998046875") && !b.contains("0.998046875"));
+        assert!(
+            b.len() < a.len() * 3 / 2,
+            "{} vs {} bytes",
+            b.len(),
+            a.len()
+        );
+        // Dash by dash, the wide envelope's SVG is several times larger.
+        let elements = |f: &Figure| f.to_svg_raw(Dashes::Elements).unwrap().0.len();
+        assert!(elements(&wide) > 3 * elements(&narrow));
+        assert!(elements(&wide) > 4 * b.len());
+        // The same picture as the dash-by-dash rendering, up to the dash phase along the
+        // thinned path.
+        let decode =
+            |svg: &str| resvg::tiny_skia::Pixmap::decode_png(&svg_to_png(svg).unwrap()).unwrap();
+        for f in [&narrow, &wide] {
+            let old = decode(&merge_polylines(&f.to_svg_raw(Dashes::Elements).unwrap().0));
+            let new = decode(&f.to_svg().unwrap());
+            let inked = |p: &resvg::tiny_skia::Pixmap| {
+                p.pixels().iter().filter(|q| q.green() < 200).count() as f64
+            };
+            let n = differing(&old, &new);
+            eprintln!(
+                "{n} of {} pixels differ; ink {} vs {}",
+                old.pixels().len(),
+                inked(&old),
+                inked(&new)
+            );
+            assert!(n * 100 < old.pixels().len(), "{n} pixels differ");
+            assert!((inked(&new) / inked(&old) - 1.0).abs() < 0.1);
+        }
+    }
+
     #[test]
     fn merged_dash_polylines_draw_the_same_picture() {
         let fig = Figure::new(
@@ -1242,8 +1411,8 @@ mod tests {
             1,
             (600, 300),
         );
-        let (raw, _) = fig.to_svg_unmerged().unwrap();
-        let merged = fig.to_svg().unwrap();
+        let (raw, _) = fig.to_svg_raw(Dashes::Elements).unwrap();
+        let merged = merge_polylines(&raw);
         let count = |s: &str| s.matches("<polyline").count();
         assert!(count(&raw) > 500, "{}", count(&raw));
         assert!(count(&merged) < 100, "{}", count(&merged));
