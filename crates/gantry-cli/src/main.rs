@@ -374,7 +374,23 @@ enum Command {
     },
 }
 
+/// Fixes glibc's mmap threshold at 1 MB. By default glibc raises it to the largest block freed
+/// so far (up to 32 MB), after which the figures' multi-MB pixmaps are carved from the heap
+/// arenas and their pages stay resident: `gantry paper` peaked 7-9 MB higher, and higher with a
+/// longer `--duration` (docs/PERFORMANCE.md, "Peak memory independent of duration").
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn fix_mmap_threshold() {
+    // SAFETY: mallopt only sets an allocator parameter; called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn fix_mmap_threshold() {}
+
 fn main() -> ExitCode {
+    fix_mmap_threshold();
     gantry_cli::outdir::install_signal_cleanup();
     let cli = Cli::parse();
     let result = match cli.command {

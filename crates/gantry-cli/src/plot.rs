@@ -529,9 +529,12 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
 /// buffer held (a figure's peak memory is its pixmap plus its SVG DOM, not also two copies of
 /// the image).
 pub fn svg_to_png_into<W: std::io::Write>(svg: &str, out: W) -> Result<()> {
-    // The permit is held until the pixmap is encoded and dropped.
-    let (pixmap, _permit) = rasterise(svg)?;
-    encode_png(&pixmap, out).map_err(|e| anyhow!("encoding the PNG: {e}"))
+    let (pixmap, permit) = rasterise(svg)?;
+    let r = encode_png(&pixmap, out).map_err(|e| anyhow!("encoding the PNG: {e}"));
+    // The pixmap is freed before its share of the budget is given back.
+    drop(pixmap);
+    drop(permit);
+    r
 }
 
 /// Rasterises `svg` into a PNG file at `path` (streamed through a buffer, see
