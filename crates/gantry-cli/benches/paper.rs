@@ -5,7 +5,7 @@
 //!
 //! ```sh
 //! cargo build --release -p gantry-cli
-//! cargo bench -p gantry-cli --bench paper            # about 4 min on 2 cores
+//! cargo bench -p gantry-cli --bench paper            # about 5 min on 2 cores
 //! GANTRY_BENCH_N=5 cargo bench -p gantry-cli --bench paper
 //! ```
 //!
@@ -179,6 +179,20 @@ fn main() {
             n: 1,
         },
         Case {
+            label: "paper ideal, logs none, --duration 600, -j 2",
+            args: paper(&[
+                "--bench",
+                "ideal",
+                "--log-format",
+                "none",
+                "--duration",
+                "600",
+                "-j",
+                "2",
+            ]),
+            n: 1,
+        },
+        Case {
             label: "paper realistic, logs none, -j 2",
             args: paper(&["--bench", "realistic", "--log-format", "none", "-j", "2"]),
             n: 1,
@@ -267,6 +281,23 @@ fn main() {
         "paper ideal, logs none, --duration 200, -j 2",
         "paper ideal, logs none, -j 2",
         "duration 200 s / 20 s (linear would be 10)",
+    );
+    // Memory independent of duration: the same peak at 20, 200 and 600 s.
+    let peaks: Vec<String> = [
+        "paper ideal, logs none, -j 2",
+        "paper ideal, logs none, --duration 200, -j 2",
+        "paper ideal, logs none, --duration 600, -j 2",
+    ]
+    .iter()
+    .map(|l| {
+        find(l).map_or("—".into(), |f| {
+            format!("{:.1}", f.max_rss_kb as f64 / 1024.0)
+        })
+    })
+    .collect();
+    println!(
+        "peak memory at 20 s / 200 s / 600 s (paper ideal, logs none, -j 2): {} MB",
+        peaks.join(" / ")
     );
     let _ = std::fs::remove_dir_all(&tmp);
     if failed {
