@@ -374,15 +374,18 @@ enum Command {
     },
 }
 
-/// Fixes glibc's mmap threshold at 1 MB. By default glibc raises it to the largest block freed
-/// so far (up to 32 MB), after which the figures' multi-MB pixmaps are carved from the heap
-/// arenas and their pages stay resident: `gantry paper` peaked 7-9 MB higher, and higher with a
-/// longer `--duration` (docs/PERFORMANCE.md, "Peak memory independent of duration").
+/// Fixes glibc's mmap threshold at 1 MB and its trim threshold at 4 MB. By default glibc raises
+/// the mmap threshold to the largest block freed so far (up to 32 MB), after which the figures'
+/// multi-MB pixmaps are carved from the heap arenas and their pages stay resident: `gantry
+/// paper` peaked 7-9 MB higher, and higher with a longer `--duration`. Fixing it also fixes the
+/// trim threshold at 128 kB, which made the Parquet sinks' zstd buffers fault back in at every
+/// column chunk (+0.3 s of system time), hence 4 MB (docs/PERFORMANCE.md).
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn fix_mmap_threshold() {
-    // SAFETY: mallopt only sets an allocator parameter; called before any thread starts.
+    // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 4 << 20);
     }
 }
 

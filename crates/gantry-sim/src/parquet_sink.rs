@@ -26,9 +26,10 @@ use crate::log::{ColumnSet, Sample, COLUMNS};
 use crate::logfile::{unit_of_name, LogReadError, LogTable};
 use crate::sink::{RunInfo, Sink};
 
-/// Rows per row group: the sink buffers one row group (at most 39 columns × 8 B × this = 5 MB)
-/// before compressing and writing it.
-pub const ROW_GROUP_ROWS: usize = 16_384;
+/// Rows per row group: the sink buffers one row group (at most 39 columns × 8 B × this =
+/// 1.3 MB) before compressing and writing it. It was 16 384 (5 MB a sink, two sinks at once
+/// in `gantry paper -j 2`); 4 096 costs a few percent of file size (docs/PERFORMANCE.md).
+pub const ROW_GROUP_ROWS: usize = 4_096;
 
 /// The writer's `created_by`: fixed, so that files do not depend on the parquet crate version.
 pub const CREATED_BY: &str = concat!("gantry ", env!("CARGO_PKG_VERSION"));
