@@ -111,6 +111,8 @@ pub const MAX_JOBS: usize = 256;
 pub const MEMORY_BYTES_PER_RUN: u64 = 8_000_000;
 /// Disk a CSV log row takes at most in practice, bytes (the paper's logs average 503 B).
 pub const CSV_BYTES_PER_ROW: u64 = 560;
+/// Disk a Parquet log row takes at most in practice, bytes (the paper's logs average 152 B).
+pub const PARQUET_BYTES_PER_ROW: u64 = 200;
 /// Disk the figures, tables and report of one run take at most in practice, bytes.
 pub const FIGURE_BYTES_PER_RUN: u64 = 8_000_000;
 
@@ -200,9 +202,41 @@ fn kernel_available_memory() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Disk the outputs of `scenarios` need, bytes: each run's figures, tables and report, and its
+/// log in `format` when the scenario writes one (`output.csv`; none with [`LogFormat::None`]).
+pub fn disk_estimate(scenarios: &[&Scenario], format: LogFormat) -> u64 {
+    let per_row = match format {
+        LogFormat::Csv => CSV_BYTES_PER_ROW,
+        LogFormat::Parquet => PARQUET_BYTES_PER_ROW,
+        LogFormat::None => 0,
+    };
+    scenarios
+        .iter()
+        .map(|s| {
+            let n = s.sim.n_intervals() + 1;
+            let rows = if s.output.csv {
+                n / u64::from(s.output.csv_every.max(1)) + 1
+            } else {
+                0
+            };
+            rows.saturating_mul(per_row) + FIGURE_BYTES_PER_RUN
+        })
+        .fold(0, u64::saturating_add)
+}
+
 /// Refuses up front (exit code 2) a set of runs whose memory or disk needs, estimated from the
-/// sample counts, exceed what this machine has free.
+/// sample counts, exceed what this machine has free (logs counted as CSV; see
+/// [`check_resources_for`]).
 pub fn check_resources(scenarios: &[&Scenario], out: &Path) -> Result<(), CliError> {
+    check_resources_for(scenarios, out, LogFormat::Csv)
+}
+
+/// [`check_resources`] with the logs written in `format` (none for [`LogFormat::None`]).
+pub fn check_resources_for(
+    scenarios: &[&Scenario],
+    out: &Path,
+    format: LogFormat,
+) -> Result<(), CliError> {
     let samples: Vec<u64> = scenarios.iter().map(|s| s.sim.n_intervals() + 1).collect();
     let total: u64 = samples.iter().sum();
     let mem = (scenarios.len() as u64).saturating_mul(MEMORY_BYTES_PER_RUN);
@@ -219,18 +253,7 @@ pub fn check_resources(scenarios: &[&Scenario], out: &Path) -> Result<(), CliErr
             )));
         }
     }
-    let disk: u64 = scenarios
-        .iter()
-        .zip(&samples)
-        .map(|(s, &n)| {
-            let rows = if s.output.csv {
-                n / u64::from(s.output.csv_every.max(1)) + 1
-            } else {
-                0
-            };
-            rows.saturating_mul(CSV_BYTES_PER_ROW) + FIGURE_BYTES_PER_RUN
-        })
-        .sum();
+    let disk = disk_estimate(scenarios, format);
     let mut probe = out.to_path_buf();
     while !probe.exists() {
         match probe.parent() {
@@ -243,10 +266,15 @@ pub fn check_resources(scenarios: &[&Scenario], out: &Path) -> Result<(), CliErr
     }
     if let Ok(free) = fs4::available_space(&probe) {
         if disk > free {
+            let logs = match format {
+                LogFormat::Csv => format!("CSV logs ~{CSV_BYTES_PER_ROW} B per row"),
+                LogFormat::Parquet => format!("Parquet logs ~{PARQUET_BYTES_PER_ROW} B per row"),
+                LogFormat::None => "no logs".to_string(),
+            };
             return Err(CliError::BadOption(format!(
-                "the outputs would need about {} of disk ({} run(s); CSV logs ~{CSV_BYTES_PER_ROW} \
-                 B per row), and {} has {} free. Thin the logs (output.csv_every), turn them off \
-                 (output.csv = false), shorten the runs, or choose another --out",
+                "the outputs would need about {} of disk ({} run(s); {logs}), and {} has {} \
+                 free. Thin the logs (output.csv_every), turn them off (output.csv = false or \
+                 --log-format none), shorten the runs, or choose another --out",
                 human_bytes(disk),
                 scenarios.len(),
                 probe.display(),
@@ -395,7 +423,7 @@ pub fn run_file(path: &Path, opt: &RunOptions) -> Result<(), CliError> {
             format!("rejected by the simulator: {e}"),
         ))
     })?;
-    check_resources(&[&sc], &out)?;
+    check_resources_for(&[&sc], &out, opt.log_format)?;
     let source = std::fs::canonicalize(path)
         .unwrap_or_else(|_| path.to_path_buf())
         .display()
@@ -481,4 +509,33 @@ pub fn check(paths: &[PathBuf], quiet: bool) -> Result<(), CliError> {
 /// `gantry example`: prints the commented example scenario.
 pub fn example() -> Result<(), CliError> {
     say(EXAMPLE.trim_end_matches('\n'))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper bench's `--duration 600 --log-format none` case was refused: "the outputs
+    /// would need about 8.2 GB of disk (12 run(s); CSV logs ...)" — the logs it does not write
+    /// were counted as CSV.
+    #[test]
+    fn paper_600_s_without_logs_needs_no_log_disk() {
+        let ov = Overrides {
+            duration_s: Some(600.0),
+        };
+        let sc = scenario::load_str("s1", "s1", PAPER_SCENARIOS[3].1, Path::new("."), ov).unwrap();
+        assert!(sc.output.csv);
+        let runs = vec![&sc; 12];
+        assert_eq!(
+            disk_estimate(&runs, LogFormat::None),
+            12 * FIGURE_BYTES_PER_RUN
+        );
+        let csv = disk_estimate(&runs, LogFormat::Csv);
+        let parquet = disk_estimate(&runs, LogFormat::Parquet);
+        assert!(csv > 8_000_000_000, "{csv}");
+        assert!(
+            parquet < csv / 2 && parquet > 12 * FIGURE_BYTES_PER_RUN,
+            "{parquet}"
+        );
+    }
 }

@@ -285,7 +285,7 @@ pub fn paper(opt: &RunOptions, args: &PaperArgs) -> Result<(), CliError> {
         .filter(|r| !r.tuned)
         .map(|r| &r.scenario)
         .collect();
-    app::check_resources(&printed_sc, &out)?;
+    app::check_resources_for(&printed_sc, &out, opt.log_format)?;
     if let Some(w) = &warning {
         complain(&format!("warning: {w}"));
     }
