@@ -524,17 +524,86 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-/// [`svg_to_png`] written to `out` as it is encoded: the parsed SVG is dropped once it is drawn,
-/// and the PNG rows are converted and compressed one at a time, so the image is the only large
-/// buffer held (a figure's peak memory is its pixmap plus its SVG DOM, not also two copies of
-/// the image).
+/// [`svg_to_png`] written to `out` as it is encoded: the figure is rasterised in horizontal
+/// bands of at most [`MAX_BAND_ROWS`] rows into one reused pixmap, and each band's rows are
+/// converted and compressed as they come, so a tall figure holds one band's pixels, not the
+/// whole image (the S2 force figure was a 12 MB pixmap).
 pub fn svg_to_png_into<W: std::io::Write>(svg: &str, out: W) -> Result<()> {
-    let (pixmap, permit) = rasterise(svg)?;
-    let r = encode_png(&pixmap, out).map_err(|e| anyhow!("encoding the PNG: {e}"));
+    use resvg::{tiny_skia, usvg};
+    let opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: font_db(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| anyhow!("parsing the SVG: {e}"))?;
+    let size = tree.size().to_int_size();
+    let (w, h) = (size.width(), size.height());
+    // Equal bands, so that a figure just over the limit is not drawn twice for a few rows.
+    let bands = h.div_ceil(MAX_BAND_ROWS).max(1);
+    let band_h = h.div_ceil(bands).max(1);
+    let permit = RasterPermit::acquire(u64::from(w) * u64::from(band_h) * 4);
+    let mut pixmap = tiny_skia::Pixmap::new(w, band_h)
+        .ok_or_else(|| anyhow!("empty or oversized image {w}×{h}"))?;
+    let png = |e: png::EncodingError| anyhow!("encoding the PNG: {e}");
+    let mut enc = png::Encoder::new(out, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    let mut wr = enc.write_header().map_err(png)?;
+    {
+        let mut rows = wr.stream_writer().map_err(png)?;
+        let mut row = Vec::with_capacity(w as usize * 3);
+        for b in 0..bands {
+            let y0 = b * band_h;
+            let n = band_h.min(h - y0);
+            pixmap.fill(tiny_skia::Color::WHITE);
+            resvg::render(
+                &tree,
+                tiny_skia::Transform::from_translate(0.0, -(y0 as f32)),
+                &mut pixmap.as_mut(),
+            );
+            write_rgb_rows(&pixmap, n, &mut rows, &mut row)
+                .map_err(|e| anyhow!("encoding the PNG: {e}"))?;
+        }
+        rows.finish()
+            .map_err(|e| anyhow!("encoding the PNG: {e}"))?;
+    }
+    wr.finish().map_err(png)?;
     // The pixmap is freed before its share of the budget is given back.
     drop(pixmap);
     drop(permit);
-    r
+    Ok(())
+}
+
+/// Tallest band a figure is rasterised in, px (see [`svg_to_png_into`]): the widest figures are
+/// 1 560 px, so a band's pixmap is at most 6.9 MB; the 1 030-row force figure is one band.
+pub const MAX_BAND_ROWS: u32 = 1100;
+
+/// Writes the first `n` rows of `pixmap` as 8-bit RGB (composited onto white) to `out`.
+fn write_rgb_rows<W: std::io::Write>(
+    pixmap: &resvg::tiny_skia::Pixmap,
+    n: u32,
+    out: &mut W,
+    row: &mut Vec<u8>,
+) -> std::io::Result<()> {
+    let width = pixmap.width() as usize;
+    for line in pixmap.pixels().chunks(width.max(1)).take(n as usize) {
+        row.clear();
+        for p in line {
+            if p.alpha() == 255 {
+                // Opaque (every pixel of a figure on white): premultiplied is the colour.
+                row.extend_from_slice(&[p.red(), p.green(), p.blue()]);
+                continue;
+            }
+            let c = p.demultiply();
+            let a = u16::from(c.alpha());
+            // Over white: c·a + 255·(1 − a), exact for a = 255.
+            let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
+            row.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
+        }
+        out.write_all(row)?;
+    }
+    Ok(())
 }
 
 /// Rasterises `svg` into a PNG file at `path` (streamed through a buffer, see
@@ -563,9 +632,10 @@ fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
 }
 
 /// Pixmap bytes (4 per pixel) that may be rasterised at once across threads: a figure waits
-/// while others hold the budget, so the large force figures (up to ≈ 12 MB of pixmap each)
-/// are not held side by side; a figure larger than the budget runs alone.
-pub const RASTER_BUDGET_BYTES: u64 = 12_000_000;
+/// while others hold the budget (a band larger than the budget runs alone). Two of the largest
+/// bands ([`MAX_BAND_ROWS`] rows of the widest figure, 6.9 MB) fit, so `-j 2` never waits;
+/// more threads do not multiply the figures' memory.
+pub const RASTER_BUDGET_BYTES: u64 = 14_000_000;
 
 /// The pixmap bytes being rasterised now (see [`RASTER_BUDGET_BYTES`]).
 static RASTER_USED: std::sync::Mutex<u64> = std::sync::Mutex::new(0);
@@ -595,32 +665,6 @@ impl Drop for RasterPermit {
     }
 }
 
-fn rasterise(svg: &str) -> Result<(resvg::tiny_skia::Pixmap, RasterPermit)> {
-    use resvg::{tiny_skia, usvg};
-    let opt = usvg::Options {
-        font_family: "DejaVu Sans".into(),
-        fontdb: font_db(),
-        ..usvg::Options::default()
-    };
-    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| anyhow!("parsing the SVG: {e}"))?;
-    let size = tree.size().to_int_size();
-    let permit = RasterPermit::acquire(u64::from(size.width()) * u64::from(size.height()) * 4);
-    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| {
-        anyhow!(
-            "empty or oversized image {}×{}",
-            size.width(),
-            size.height()
-        )
-    })?;
-    pixmap.fill(tiny_skia::Color::WHITE);
-    resvg::render(
-        &tree,
-        tiny_skia::Transform::identity(),
-        &mut pixmap.as_mut(),
-    );
-    Ok((pixmap, permit))
-}
-
 /// Encodes a pixmap as an 8-bit RGB PNG into `out`, row by row, with the `png` crate's fast
 /// setting (fdeflate): much cheaper than tiny-skia's default-compression RGBA encoder (miniz),
 /// for files about 2.3 times larger (measured in docs/PERFORMANCE.md). The figures are drawn on
@@ -628,7 +672,6 @@ fn rasterise(svg: &str) -> Result<(resvg::tiny_skia::Pixmap, RasterPermit)> {
 /// pixel (not produced here) is composited onto white.
 pub fn encode_png<W: std::io::Write>(pixmap: &resvg::tiny_skia::Pixmap, out: W) -> Result<()> {
     use std::io::Write as _;
-    let width = pixmap.width() as usize;
     let mut enc = png::Encoder::new(out, pixmap.width(), pixmap.height());
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
@@ -636,23 +679,9 @@ pub fn encode_png<W: std::io::Write>(pixmap: &resvg::tiny_skia::Pixmap, out: W) 
     let mut w = enc.write_header()?;
     {
         let mut rows = w.stream_writer()?;
-        let mut row = Vec::with_capacity(width * 3);
-        for line in pixmap.pixels().chunks(width.max(1)) {
-            row.clear();
-            for p in line {
-                if p.alpha() == 255 {
-                    // Opaque (every pixel of a figure on white): premultiplied is the colour.
-                    row.extend_from_slice(&[p.red(), p.green(), p.blue()]);
-                    continue;
-                }
-                let c = p.demultiply();
-                let a = u16::from(c.alpha());
-                // Over white: c·a + 255·(1 − a), exact for a = 255.
-                let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
-                row.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
-            }
-            rows.write_all(&row)?;
-        }
+        let mut row = Vec::with_capacity(pixmap.width() as usize * 3);
+        write_rgb_rows(pixmap, pixmap.height(), &mut rows, &mut row)?;
+        rows.flush()?;
         rows.finish()?;
     }
     w.finish()?;
@@ -1337,6 +1366,54 @@ mod tests {
         assert_eq!(pixel_thin(&line, true), vec![0, 99]);
         assert_eq!(pixel_thin(&[], true), Vec::<usize>::new());
         assert_eq!(pixel_thin(&[(1, 1)], false), vec![0]);
+    }
+
+    /// A figure taller than [`MAX_BAND_ROWS`] is rasterised in bands: the same pixels as one
+    /// pixmap of the whole figure.
+    #[test]
+    fn banded_rasterisation_draws_the_same_pixels() {
+        let panel = |i: usize| {
+            Panel::new(format!("panel {i}"), "t (s)", "force (N)")
+                .x_fixed(0.0, 2.0)
+                .with(Series::dashed("u2", ORANGE, noisy(4000)))
+                .with(Series::line("u1", BLUE, noisy(4000)).with_width(2))
+        };
+        let fig = Figure::new("tall", "bands", (0..4).map(panel).collect(), 1, (600, 300));
+        let svg = fig.to_svg().unwrap();
+        let (w, h) = fig.size_px();
+        assert!(h > MAX_BAND_ROWS && h <= 2 * MAX_BAND_ROWS, "{h}");
+        let banded = resvg::tiny_skia::Pixmap::decode_png(&svg_to_png(&svg).unwrap()).unwrap();
+        // The whole figure in one pixmap, as before.
+        let opt = resvg::usvg::Options {
+            font_family: "DejaVu Sans".into(),
+            fontdb: font_db(),
+            ..resvg::usvg::Options::default()
+        };
+        let tree = resvg::usvg::Tree::from_str(&svg, &opt).unwrap();
+        let mut whole = resvg::tiny_skia::Pixmap::new(w, h).unwrap();
+        whole.fill(resvg::tiny_skia::Color::WHITE);
+        resvg::render(
+            &tree,
+            resvg::tiny_skia::Transform::identity(),
+            &mut whole.as_mut(),
+        );
+        let whole = resvg::tiny_skia::Pixmap::decode_png(&{
+            let mut v = Vec::new();
+            encode_png(&whole, &mut v).unwrap();
+            v
+        })
+        .unwrap();
+        assert_eq!((banded.width(), banded.height()), (w, h));
+        let differ = banded
+            .pixels()
+            .iter()
+            .zip(whole.pixels())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(
+            differ * 10_000 < whole.pixels().len(),
+            "{differ} pixels differ"
+        );
     }
 
     /// Issue 10: `gantry paper`'s memory grew with `--duration` because a noisy dashed force
