@@ -1144,7 +1144,7 @@ fn split_polyline(line: &str) -> Option<(&str, &str)> {
 /// (plotters writes every dash of a dashed curve as its own element) into one `<path>` with a
 /// subpath per polyline: the same strokes, so the same picture, in a fraction of the text and
 /// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands); and
-/// turns the tagged polyline of a dashed series (see [`Dashes::Native`]) into an opaque one with
+/// turns the tagged polyline of a dashed series (drawn natively dashed) into an opaque one with
 /// `stroke-dasharray` (the 8-on/5-off pattern of the legend swatches).
 pub fn merge_polylines(svg: &str) -> String {
     // Lines are read lazily and the output grows as needed: the input can be several MB (a
