@@ -324,14 +324,24 @@ pub fn prepare_out(
     Ok(dir)
 }
 
-/// Renders figures in parallel: SVG into memory and file, PNG to file.
+/// Renders figures in parallel: SVG into memory and file, PNG to file. The largest figures
+/// (most pixels) are started first and handed out one at a time, so no thread is left with a
+/// large figure at the end while the other idles; the result is in the order of `figs`.
 pub fn render_all(
     figs: &[Figure],
     dir: &StagedDir,
     pb: &ProgressBar,
 ) -> anyhow::Result<Vec<RenderedFigure>> {
-    figs.par_iter()
-        .map(|f| {
+    let mut order: Vec<usize> = (0..figs.len()).collect();
+    order.sort_by_key(|&i| {
+        let (w, h) = figs[i].size_px();
+        std::cmp::Reverse(u64::from(w) * u64::from(h))
+    });
+    let mut done: Vec<(usize, RenderedFigure)> = order
+        .par_iter()
+        .with_max_len(1)
+        .map(|&i| {
+            let f = &figs[i];
             pb.set_message(format!("figure {}", f.name));
             let svg = f.to_svg()?;
             dir.write(format!("figures/{}.svg", f.name), &svg)?;
@@ -340,13 +350,18 @@ pub fn render_all(
                 crate::plot::write_png_file(&svg, png).map_err(|e| anyhow!("{}: {e}", f.name))
             })?;
             pb.inc(1);
-            Ok(RenderedFigure {
-                title: f.title.clone(),
-                name: f.name.clone(),
-                svg,
-            })
+            Ok((
+                i,
+                RenderedFigure {
+                    title: f.title.clone(),
+                    name: f.name.clone(),
+                    svg,
+                },
+            ))
         })
-        .collect()
+        .collect::<anyhow::Result<_>>()?;
+    done.sort_by_key(|(i, _)| *i);
+    Ok(done.into_iter().map(|(_, r)| r).collect())
 }
 
 /// Runs `sc`, streaming its full-rate log to `rel` (every `csv_every`-th sample) in the staging
