@@ -442,18 +442,19 @@ impl Figure {
 
     /// Renders to an SVG document and reports where each panel's parts were drawn.
     pub fn to_svg_with_layout(&self) -> Result<(String, Vec<PanelLayout>)> {
-        let (s, layout) = self.to_svg_unmerged()?;
+        let (s, layout) = self.to_svg_raw(Dashes::Native)?;
         Ok((merge_polylines(&s), layout))
     }
 
-    /// The SVG as plotters writes it, every dash its own element.
-    fn to_svg_unmerged(&self) -> Result<(String, Vec<PanelLayout>)> {
+    /// The SVG as plotters writes it (dashed series as `dashes` says), before
+    /// [`merge_polylines`].
+    fn to_svg_raw(&self, dashes: Dashes) -> Result<(String, Vec<PanelLayout>)> {
         register_fonts();
         let mut s = String::new();
         let layout;
         {
             let root = SVGBackend::with_string(&mut s, self.size_px()).into_drawing_area();
-            layout = self.draw(&root)?;
+            layout = self.draw(&root, dashes)?;
             root.present()
                 .map_err(|e| anyhow!("SVG rendering failed: {e}"))?;
         }
@@ -470,7 +471,11 @@ impl Figure {
         write_png_file(&self.to_svg()?, path).map_err(|e| anyhow!("{}: {e}", self.name))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<Vec<PanelLayout>> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        dashes: Dashes,
+    ) -> Result<Vec<PanelLayout>> {
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing {}: {e}", self.name);
         root.fill(&WHITE).map_err(err)?;
         let (w, _) = self.size_px();
@@ -505,7 +510,7 @@ impl Figure {
         let areas = body.split_evenly((rows, cols));
         let mut out = Vec::with_capacity(self.panels.len());
         for (panel, area) in self.panels.iter().zip(areas.iter()) {
-            out.push(draw_panel(area, panel).map_err(|e| anyhow!("{}: {e}", self.name))?);
+            out.push(draw_panel(area, panel, dashes).map_err(|e| anyhow!("{}: {e}", self.name))?);
         }
         Ok(out)
     }
@@ -519,13 +524,86 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-/// [`svg_to_png`] written to `out` as it is encoded: the parsed SVG is dropped once it is drawn,
-/// and the PNG rows are converted and compressed one at a time, so the image is the only large
-/// buffer held (a figure's peak memory is its pixmap plus its SVG DOM, not also two copies of
-/// the image).
+/// [`svg_to_png`] written to `out` as it is encoded: the figure is rasterised in horizontal
+/// bands of at most [`MAX_BAND_ROWS`] rows into one reused pixmap, and each band's rows are
+/// converted and compressed as they come, so a tall figure holds one band's pixels, not the
+/// whole image (the S2 force figure was a 12 MB pixmap).
 pub fn svg_to_png_into<W: std::io::Write>(svg: &str, out: W) -> Result<()> {
-    let pixmap = rasterise(svg)?;
-    encode_png(&pixmap, out).map_err(|e| anyhow!("encoding the PNG: {e}"))
+    use resvg::{tiny_skia, usvg};
+    let opt = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: font_db(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| anyhow!("parsing the SVG: {e}"))?;
+    let size = tree.size().to_int_size();
+    let (w, h) = (size.width(), size.height());
+    // Equal bands, so that a figure just over the limit is not drawn twice for a few rows.
+    let bands = h.div_ceil(MAX_BAND_ROWS).max(1);
+    let band_h = h.div_ceil(bands).max(1);
+    let permit = RasterPermit::acquire(u64::from(w) * u64::from(band_h) * 4);
+    let mut pixmap = tiny_skia::Pixmap::new(w, band_h)
+        .ok_or_else(|| anyhow!("empty or oversized image {w}×{h}"))?;
+    let png = |e: png::EncodingError| anyhow!("encoding the PNG: {e}");
+    let mut enc = png::Encoder::new(out, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    let mut wr = enc.write_header().map_err(png)?;
+    {
+        let mut rows = wr.stream_writer().map_err(png)?;
+        let mut row = Vec::with_capacity(w as usize * 3);
+        for b in 0..bands {
+            let y0 = b * band_h;
+            let n = band_h.min(h - y0);
+            pixmap.fill(tiny_skia::Color::WHITE);
+            resvg::render(
+                &tree,
+                tiny_skia::Transform::from_translate(0.0, -(y0 as f32)),
+                &mut pixmap.as_mut(),
+            );
+            write_rgb_rows(&pixmap, n, &mut rows, &mut row)
+                .map_err(|e| anyhow!("encoding the PNG: {e}"))?;
+        }
+        rows.finish()
+            .map_err(|e| anyhow!("encoding the PNG: {e}"))?;
+    }
+    wr.finish().map_err(png)?;
+    // The pixmap is freed before its share of the budget is given back.
+    drop(pixmap);
+    drop(permit);
+    Ok(())
+}
+
+/// Tallest band a figure is rasterised in, px (see [`svg_to_png_into`]): the widest figures are
+/// 1 560 px, so a band's pixmap is at most 6.9 MB; the 1 030-row force figure is one band.
+pub const MAX_BAND_ROWS: u32 = 1100;
+
+/// Writes the first `n` rows of `pixmap` as 8-bit RGB (composited onto white) to `out`.
+fn write_rgb_rows<W: std::io::Write>(
+    pixmap: &resvg::tiny_skia::Pixmap,
+    n: u32,
+    out: &mut W,
+    row: &mut Vec<u8>,
+) -> std::io::Result<()> {
+    let width = pixmap.width() as usize;
+    for line in pixmap.pixels().chunks(width.max(1)).take(n as usize) {
+        row.clear();
+        for p in line {
+            if p.alpha() == 255 {
+                // Opaque (every pixel of a figure on white): premultiplied is the colour.
+                row.extend_from_slice(&[p.red(), p.green(), p.blue()]);
+                continue;
+            }
+            let c = p.demultiply();
+            let a = u16::from(c.alpha());
+            // Over white: c·a + 255·(1 − a), exact for a = 255.
+            let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
+            row.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
+        }
+        out.write_all(row)?;
+    }
+    Ok(())
 }
 
 /// Rasterises `svg` into a PNG file at `path` (streamed through a buffer, see
@@ -539,33 +617,52 @@ pub fn write_png_file(svg: &str, path: &std::path::Path) -> Result<()> {
     w.flush().map_err(|e| cannot(&e))
 }
 
-fn rasterise(svg: &str) -> Result<resvg::tiny_skia::Pixmap> {
-    use resvg::{tiny_skia, usvg};
-    let mut opt = usvg::Options {
-        font_family: "DejaVu Sans".into(),
-        ..usvg::Options::default()
-    };
-    {
-        let db = opt.fontdb_mut();
-        db.load_font_data(DEJAVU_SANS.to_vec());
+/// usvg's font database with the embedded DejaVu Sans as `sans-serif`, built once and shared by
+/// every figure (it used to be rebuilt, with a copy of the font, per figure).
+fn font_db() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
+    use resvg::usvg::fontdb;
+    static DB: std::sync::OnceLock<std::sync::Arc<fontdb::Database>> = std::sync::OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = fontdb::Database::new();
+        db.load_font_source(fontdb::Source::Binary(std::sync::Arc::new(DEJAVU_SANS)));
         db.set_sans_serif_family("DejaVu Sans");
+        std::sync::Arc::new(db)
+    })
+    .clone()
+}
+
+/// Pixmap bytes (4 per pixel) that may be rasterised at once across threads: a figure waits
+/// while others hold the budget (a band larger than the budget runs alone). Two of the largest
+/// bands ([`MAX_BAND_ROWS`] rows of the widest figure, 6.9 MB) fit, so `-j 2` never waits;
+/// more threads do not multiply the figures' memory.
+pub const RASTER_BUDGET_BYTES: u64 = 14_000_000;
+
+/// The pixmap bytes being rasterised now (see [`RASTER_BUDGET_BYTES`]).
+static RASTER_USED: std::sync::Mutex<u64> = std::sync::Mutex::new(0);
+static RASTER_FREED: std::sync::Condvar = std::sync::Condvar::new();
+
+/// A share of [`RASTER_BUDGET_BYTES`], given back when dropped.
+struct RasterPermit(u64);
+
+impl RasterPermit {
+    /// Waits until `bytes` fit in the budget (or nothing else is being rasterised).
+    fn acquire(bytes: u64) -> Self {
+        // A poisoned lock only means another figure panicked; the count is still right.
+        let mut used = RASTER_USED.lock().unwrap_or_else(|e| e.into_inner());
+        while *used > 0 && *used + bytes > RASTER_BUDGET_BYTES {
+            used = RASTER_FREED.wait(used).unwrap_or_else(|e| e.into_inner());
+        }
+        *used += bytes;
+        Self(bytes)
     }
-    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| anyhow!("parsing the SVG: {e}"))?;
-    let size = tree.size().to_int_size();
-    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| {
-        anyhow!(
-            "empty or oversized image {}×{}",
-            size.width(),
-            size.height()
-        )
-    })?;
-    pixmap.fill(tiny_skia::Color::WHITE);
-    resvg::render(
-        &tree,
-        tiny_skia::Transform::identity(),
-        &mut pixmap.as_mut(),
-    );
-    Ok(pixmap)
+}
+
+impl Drop for RasterPermit {
+    fn drop(&mut self) {
+        let mut used = RASTER_USED.lock().unwrap_or_else(|e| e.into_inner());
+        *used = used.saturating_sub(self.0);
+        RASTER_FREED.notify_all();
+    }
 }
 
 /// Encodes a pixmap as an 8-bit RGB PNG into `out`, row by row, with the `png` crate's fast
@@ -575,7 +672,6 @@ fn rasterise(svg: &str) -> Result<resvg::tiny_skia::Pixmap> {
 /// pixel (not produced here) is composited onto white.
 pub fn encode_png<W: std::io::Write>(pixmap: &resvg::tiny_skia::Pixmap, out: W) -> Result<()> {
     use std::io::Write as _;
-    let width = pixmap.width() as usize;
     let mut enc = png::Encoder::new(out, pixmap.width(), pixmap.height());
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
@@ -583,18 +679,9 @@ pub fn encode_png<W: std::io::Write>(pixmap: &resvg::tiny_skia::Pixmap, out: W) 
     let mut w = enc.write_header()?;
     {
         let mut rows = w.stream_writer()?;
-        let mut row = Vec::with_capacity(width * 3);
-        for line in pixmap.pixels().chunks(width.max(1)) {
-            row.clear();
-            for p in line {
-                let c = p.demultiply();
-                let a = u16::from(c.alpha());
-                // Over white: c·a + 255·(1 − a), exact for a = 255.
-                let over = |v: u8| ((u16::from(v) * a + 255 * (255 - a) + 127) / 255) as u8;
-                row.extend_from_slice(&[over(c.red()), over(c.green()), over(c.blue())]);
-            }
-            rows.write_all(&row)?;
-        }
+        let mut row = Vec::with_capacity(pixmap.width() as usize * 3);
+        write_rgb_rows(pixmap, pixmap.height(), &mut rows, &mut row)?;
+        rows.flush()?;
         rows.finish()?;
     }
     w.finish()?;
@@ -700,7 +787,11 @@ pub fn log_ticks_scientific(lo: f64, hi: f64) -> bool {
     !(lo >= 0.01 && hi <= 1e4)
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<PanelLayout> {
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    dashes: Dashes,
+) -> Result<PanelLayout> {
     let (w, h) = area.dim_in_pixel();
     let (ax0, ay0) = area.get_base_pixel();
     let cell = Rect {
@@ -744,10 +835,10 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         let chart = b
             .build_cartesian_2d(xr, yr.log_scale())
             .map_err(|e| anyhow!("{e}"))?;
-        finish_chart(chart, p, k, &y_label, sci_ticks)?
+        finish_chart(chart, p, k, &y_label, sci_ticks, dashes)?
     } else {
         let chart = b.build_cartesian_2d(xr, yr).map_err(|e| anyhow!("{e}"))?;
-        finish_chart(chart, p, k, &y_label, false)?
+        finish_chart(chart, p, k, &y_label, false, dashes)?
     };
     let legend = match legend_area {
         Some(la) => Some(draw_legend(&la, p, placement, &plot)?),
@@ -760,6 +851,39 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
         x_range,
         y_label,
     })
+}
+
+/// How dashed series are written into the SVG.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Dashes {
+    /// One `<polyline>` per series with `stroke-dasharray`: the SVG (and the DOM usvg builds
+    /// from it) holds the thinned points only, however long the dashed path is — a noisy
+    /// dashed force curve used to become thousands of elements, more with a longer run.
+    Native,
+    /// Every dash its own element, as plotters' `DashedLineSeries` writes them (the old
+    /// rendering, kept to check that the native dashes draw the same picture).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Elements,
+}
+
+/// Dash length of a dashed series, px.
+const DASH_ON_PX: u32 = 8;
+/// Gap between the dashes of a dashed series, px.
+const DASH_OFF_PX: u32 = 5;
+
+/// The opacity that marks a plotters polyline as a dashed series (an exact binary fraction,
+/// printed as [`DASH_TAG`]; no other figure element uses it): [`merge_polylines`] replaces it by
+/// an opaque stroke with `stroke-dasharray`.
+const DASH_ALPHA: f64 = 0.998046875;
+/// [`DASH_ALPHA`] as plotters' SVG backend writes it.
+const DASH_TAG: &str = "<polyline fill=\"none\" opacity=\"0.998046875\" ";
+/// What [`DASH_TAG`] becomes.
+const DASH_NATIVE: &str = "<polyline fill=\"none\" opacity=\"1\" stroke-dasharray=\"8 5\" ";
+
+/// The style of a natively dashed series: its colour tagged with [`DASH_ALPHA`].
+fn dash_tagged(color: RGBColor, width: u32) -> ShapeStyle {
+    let RGBColor(r, g, b) = color;
+    ShapeStyle::from(&RGBAColor(r, g, b, DASH_ALPHA)).stroke_width(width)
 }
 
 fn stroke(color: RGBColor, width: u32) -> ShapeStyle {
@@ -853,6 +977,7 @@ fn finish_chart<'a, DB, Y>(
     k: f64,
     y_label: &str,
     sci_ticks: bool,
+    dashes: Dashes,
 ) -> Result<Rect>
 where
     DB: DrawingBackend + 'a,
@@ -909,8 +1034,11 @@ where
             .collect();
         // Only the points that change the drawn polyline at the panel's resolution (see
         // `pixel_thin`): the SVG and its PNG hold a few points per pixel column at most.
+        // A natively dashed line is one polyline, so it is thinned like a solid one (the dash
+        // pattern then runs along the thinned path: the same look, a bounded SVG).
+        let native = s.dash == Dash::Dashed && dashes == Dashes::Native;
         let px: Vec<(i32, i32)> = pts.iter().map(|p| chart.backend_coord(p)).collect();
-        let pts: Vec<(f64, f64)> = pixel_thin(&px, s.dash == Dash::Solid)
+        let pts: Vec<(f64, f64)> = pixel_thin(&px, s.dash == Dash::Solid || native)
             .into_iter()
             .map(|i| pts[i])
             .collect();
@@ -919,8 +1047,11 @@ where
             Dash::Solid => chart
                 .draw_series(LineSeries::new(pts, style))
                 .map_err(err)?,
+            Dash::Dashed if native => chart
+                .draw_series(LineSeries::new(pts, dash_tagged(s.color, s.width)))
+                .map_err(err)?,
             Dash::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                .draw_series(DashedLineSeries::new(pts, DASH_ON_PX, DASH_OFF_PX, style))
                 .map_err(err)?,
             Dash::Points => chart
                 .draw_series(
@@ -1012,7 +1143,9 @@ fn split_polyline(line: &str) -> Option<(&str, &str)> {
 /// Joins each run of at least [`MERGE_MIN`] consecutive `<polyline>` elements of one style
 /// (plotters writes every dash of a dashed curve as its own element) into one `<path>` with a
 /// subpath per polyline: the same strokes, so the same picture, in a fraction of the text and
-/// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands).
+/// of the DOM that usvg builds to rasterise it (a noisy dashed force curve had thousands); and
+/// turns the tagged polyline of a dashed series (drawn natively dashed) into an opaque one with
+/// `stroke-dasharray` (the 8-on/5-off pattern of the legend swatches).
 pub fn merge_polylines(svg: &str) -> String {
     // Lines are read lazily and the output grows as needed: the input can be several MB (a
     // noisy dashed curve), the output is a fraction of it.
@@ -1020,6 +1153,11 @@ pub fn merge_polylines(svg: &str) -> String {
     let mut lines = svg.split_inclusive('\n').peekable();
     let mut run: Vec<&str> = Vec::new();
     while let Some(line) = lines.next() {
+        if let Some(rest) = line.strip_prefix(DASH_TAG) {
+            out.push_str(DASH_NATIVE);
+            out.push_str(rest);
+            continue;
+        }
         let Some((style, _)) = split_polyline(line.trim_end_matches('\n')) else {
             out.push_str(line);
             continue;
@@ -1230,6 +1368,117 @@ mod tests {
         assert_eq!(pixel_thin(&[(1, 1)], false), vec![0]);
     }
 
+    /// A figure taller than [`MAX_BAND_ROWS`] is rasterised in bands: the same pixels as one
+    /// pixmap of the whole figure.
+    #[test]
+    fn banded_rasterisation_draws_the_same_pixels() {
+        let panel = |i: usize| {
+            Panel::new(format!("panel {i}"), "t (s)", "force (N)")
+                .x_fixed(0.0, 2.0)
+                .with(Series::dashed("u2", ORANGE, noisy(4000)))
+                .with(Series::line("u1", BLUE, noisy(4000)).with_width(2))
+        };
+        let fig = Figure::new("tall", "bands", (0..4).map(panel).collect(), 1, (600, 300));
+        let svg = fig.to_svg().unwrap();
+        let (w, h) = fig.size_px();
+        assert!(h > MAX_BAND_ROWS && h <= 2 * MAX_BAND_ROWS, "{h}");
+        let banded = resvg::tiny_skia::Pixmap::decode_png(&svg_to_png(&svg).unwrap()).unwrap();
+        // The whole figure in one pixmap, as before.
+        let opt = resvg::usvg::Options {
+            font_family: "DejaVu Sans".into(),
+            fontdb: font_db(),
+            ..resvg::usvg::Options::default()
+        };
+        let tree = resvg::usvg::Tree::from_str(&svg, &opt).unwrap();
+        let mut whole = resvg::tiny_skia::Pixmap::new(w, h).unwrap();
+        whole.fill(resvg::tiny_skia::Color::WHITE);
+        resvg::render(
+            &tree,
+            resvg::tiny_skia::Transform::identity(),
+            &mut whole.as_mut(),
+        );
+        let whole = resvg::tiny_skia::Pixmap::decode_png(&{
+            let mut v = Vec::new();
+            encode_png(&whole, &mut v).unwrap();
+            v
+        })
+        .unwrap();
+        assert_eq!((banded.width(), banded.height()), (w, h));
+        let differ = banded
+            .pixels()
+            .iter()
+            .zip(whole.pixels())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(
+            differ * 10_000 < whole.pixels().len(),
+            "{differ} pixels differ"
+        );
+    }
+
+    /// Issue 10: `gantry paper`'s memory grew with `--duration` because a noisy dashed force
+    /// curve (a wider min/max envelope per pixel column in a longer run) became ever more dash
+    /// elements. Natively dashed, its SVG is bounded by the pixel columns.
+    #[test]
+    fn dashed_noisy_curve_svg_does_not_grow_with_its_envelope() {
+        let fig = |noise: f64| {
+            let pts: Vec<(f64, f64)> = noisy(8000)
+                .into_iter()
+                .map(|(t, y)| {
+                    (
+                        t,
+                        300.0 * (t * 3.0).sin() + (y - 300.0 * (t * 3.0).sin()) * noise,
+                    )
+                })
+                .collect();
+            Figure::new(
+                "d",
+                "dashes",
+                vec![Panel::new("f", "t (s)", "force (N)")
+                    .x_fixed(0.0, 4.0)
+                    .y_fixed(-2000.0, 2000.0)
+                    .with(Series::dashed("u2", ORANGE, pts))],
+                1,
+                (600, 300),
+            )
+        };
+        let (narrow, wide) = (fig(1.0), fig(8.0));
+        let (a, b) = (narrow.to_svg().unwrap(), wide.to_svg().unwrap());
+        assert_eq!(a.matches("stroke-dasharray=\"8 5\"").count(), 1);
+        assert_eq!(b.matches("stroke-dasharray=\"8 5\"").count(), 1);
+        assert!(!a.contains("0.998046875") && !b.contains("0.998046875"));
+        assert!(
+            b.len() < a.len() * 3 / 2,
+            "{} vs {} bytes",
+            b.len(),
+            a.len()
+        );
+        // Dash by dash, the wide envelope's SVG is several times larger.
+        let elements = |f: &Figure| f.to_svg_raw(Dashes::Elements).unwrap().0.len();
+        assert!(elements(&wide) > 3 * elements(&narrow));
+        assert!(elements(&wide) > 4 * b.len());
+        // The same picture as the dash-by-dash rendering, up to the dash phase along the
+        // thinned path.
+        let decode =
+            |svg: &str| resvg::tiny_skia::Pixmap::decode_png(&svg_to_png(svg).unwrap()).unwrap();
+        for f in [&narrow, &wide] {
+            let old = decode(&merge_polylines(&f.to_svg_raw(Dashes::Elements).unwrap().0));
+            let new = decode(&f.to_svg().unwrap());
+            let inked = |p: &resvg::tiny_skia::Pixmap| {
+                p.pixels().iter().filter(|q| q.green() < 200).count() as f64
+            };
+            let n = differing(&old, &new);
+            eprintln!(
+                "{n} of {} pixels differ; ink {} vs {}",
+                old.pixels().len(),
+                inked(&old),
+                inked(&new)
+            );
+            assert!(n * 100 < old.pixels().len(), "{n} pixels differ");
+            assert!((inked(&new) / inked(&old) - 1.0).abs() < 0.1);
+        }
+    }
+
     #[test]
     fn merged_dash_polylines_draw_the_same_picture() {
         let fig = Figure::new(
@@ -1242,8 +1491,8 @@ mod tests {
             1,
             (600, 300),
         );
-        let (raw, _) = fig.to_svg_unmerged().unwrap();
-        let merged = fig.to_svg().unwrap();
+        let (raw, _) = fig.to_svg_raw(Dashes::Elements).unwrap();
+        let merged = merge_polylines(&raw);
         let count = |s: &str| s.matches("<polyline").count();
         assert!(count(&raw) > 500, "{}", count(&raw));
         assert!(count(&merged) < 100, "{}", count(&merged));
