@@ -37,9 +37,8 @@ fn run(sink: &mut dyn Sink) {
 }
 
 fn run_on(cfg: &SimConfig, sink: &mut dyn Sink) {
-    let cfg = cfg.clone();
     let mut c = Arscr::new(ArscrParams::bench(), cfg.limits).unwrap();
-    simulate_into(&cfg, Drive::Closed(&mut c), sink).unwrap();
+    simulate_into(cfg, Drive::Closed(&mut c), sink).unwrap();
 }
 
 /// The sample with the signal fields set to NaN.
