@@ -36,7 +36,7 @@ pub const METRIC_COLUMNS: [&str; 11] = [
     "settle_s",
 ];
 
-/// Scenarios loaded with [`load_str`] and run with [`run`], keeping only the metrics.
+/// Scenarios loaded with [`load_str`] and run with [`run_for_metrics`], keeping only the metrics.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CliEngine;
 
