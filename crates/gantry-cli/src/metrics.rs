@@ -6,7 +6,8 @@
 //! `|e|` stays within 10 % above its envelope over the last quarter of the run.
 
 use gantry_core::ForceLimits;
-use gantry_sim::{ErrorStats, Metrics, MetricsOptions, SimLog};
+use gantry_sim::metrics::Window;
+use gantry_sim::{ErrorStats, Metrics, MetricsAccumulator, MetricsOptions, Sample, SimLog, Sink};
 
 /// The numbers of one row of the comparison table.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -52,6 +53,22 @@ impl RunMetrics {
         Self {
             whole,
             steady: Metrics::compute_with(log, steady_window_s.0, steady_window_s.1, &opt).ok(),
+            steady_window_s,
+        }
+    }
+
+    /// The streaming form of [`RunMetrics::compute_with_limits`]: a sink (whole run and steady
+    /// window) whose [`TableMetrics::finish`] gives the same bits without a kept log. It reads
+    /// no controller signals.
+    pub fn streamed(steady_window_s: (f64, f64), limits: &ForceLimits) -> TableMetrics {
+        let opt = MetricsOptions {
+            limits: *limits,
+            ..MetricsOptions::default()
+        };
+        let (t0_s, t1_s) = steady_window_s;
+        TableMetrics {
+            whole: MetricsAccumulator::new(Window::WholeRun, &opt),
+            steady: MetricsAccumulator::new(Window::Span { t0_s, t1_s }, &opt),
             steady_window_s,
         }
     }
@@ -120,5 +137,40 @@ mod tests {
         assert_eq!(m.peak_force_n(), 30.0);
         let m = RunMetrics::compute(&log, (0.5, 5.0));
         assert!(m.es_steady().rms.is_nan());
+    }
+}
+
+/// The table's metrics accumulated while a run runs ([`RunMetrics::streamed`]).
+#[derive(Clone, Debug)]
+pub struct TableMetrics {
+    whole: MetricsAccumulator,
+    steady: MetricsAccumulator,
+    steady_window_s: (f64, f64),
+}
+
+impl TableMetrics {
+    /// The metrics of the samples pushed so far.
+    pub fn finish(&self) -> RunMetrics {
+        RunMetrics {
+            whole: self.whole.finish().ok(),
+            steady: self.steady.finish().ok(),
+            steady_window_s: self.steady_window_s,
+        }
+    }
+}
+
+impl Sink for TableMetrics {
+    fn start(&mut self, info: &gantry_sim::RunInfo) {
+        self.whole.start(info);
+        self.steady.start(info);
+    }
+
+    fn push(&mut self, s: &Sample) {
+        self.whole.push(s);
+        self.steady.push(s);
+    }
+
+    fn needs_signals(&self) -> bool {
+        false
     }
 }

@@ -3,10 +3,7 @@
 use std::time::Instant;
 
 use gantry_core::control::{Arscr, Ccc, Controller, Lqg, MasterSlave, Pd};
-use gantry_sim::{
-    simulate_into, Decimator, Drive, MetricsAccumulator, MetricsOptions, SimError, SimLog, Sink,
-    Window,
-};
+use gantry_sim::{simulate_into, Decimator, Drive, SimError, SimLog, Sink};
 
 use crate::metrics::RunMetrics;
 use crate::scenario::{ControllerSpec, Scenario};
@@ -241,15 +238,9 @@ fn run_with(sc: &Scenario, log: &mut dyn Sink, figures: bool) -> Result<RunResul
     }
     let ctrl = build_controller(&sc.controller, sc)
         .map_err(|e| format!("controller.{}.{e}", sc.controller.kind().key()))?;
-    let opt = MetricsOptions {
-        limits: sc.sim.limits,
-        ..MetricsOptions::default()
-    };
-    let (t0, t1) = sc.steady_window_s;
-    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
-    let mut steady = MetricsAccumulator::new(Window::Span { t0_s: t0, t1_s: t1 }, &opt);
+    let mut table = RunMetrics::streamed(sc.steady_window_s, &sc.sim.limits);
     let mut thin = figures.then(|| Decimator::new(FIGURE_BUCKETS));
-    let mut sinks = (log, (&mut whole, &mut steady), thin.as_mut());
+    let mut sinks = (log, &mut table, thin.as_mut());
     let outcome = match (ctrl, &sc.controller) {
         (Some(mut c), _) => simulate_into(&sc.sim, Drive::Closed(c.as_mut()), &mut sinks),
         (None, ControllerSpec::OpenLoop(o)) => simulate_into(&sc.sim, Drive::Open(o), &mut sinks),
@@ -270,11 +261,7 @@ fn run_with(sc: &Scenario, log: &mut dyn Sink, figures: bool) -> Result<RunResul
         Vec::new()
     };
     let trace = trace_of(&log);
-    let metrics = RunMetrics {
-        whole: whole.finish().ok(),
-        steady: steady.finish().ok(),
-        steady_window_s: sc.steady_window_s,
-    };
+    let metrics = table.finish();
     Ok(RunResult {
         scenario: sc.clone(),
         log,

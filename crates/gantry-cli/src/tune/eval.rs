@@ -5,9 +5,8 @@
 
 use gantry_core::control::{Command, Controller, Measurement, Signals};
 use gantry_core::trajectory::RefSample;
-use gantry_sim::metrics::Window;
 use gantry_sim::metrics::SATURATING_FRACTION;
-use gantry_sim::{simulate_into, Drive, MetricsAccumulator, MetricsOptions, SimError};
+use gantry_sim::{simulate_into, Drive, SimError};
 
 use crate::metrics::RunMetrics;
 use crate::run::{build_controller, divergence_message};
@@ -226,14 +225,7 @@ pub fn run_variant(sc: &Scenario, variant: Variant) -> RunFigures {
     // Streamed metrics, no log: the same bits as the batch metrics of the full log
     // (gantry-sim's `streamed_metrics_equal_the_batch_metrics_to_the_bit`), and no sink reads
     // the controller's signals, so the engine skips them.
-    let opt = MetricsOptions {
-        limits: lim,
-        ..MetricsOptions::default()
-    };
-    let (t0, t1) = s.steady_window_s;
-    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
-    let mut steady = MetricsAccumulator::new(Window::Span { t0_s: t0, t1_s: t1 }, &opt);
-    let mut sinks = (&mut whole, &mut steady);
+    let mut sinks = RunMetrics::streamed(s.steady_window_s, &lim);
     let outcome = if extra_delay {
         let mut d = Delayed {
             inner: ctrl,
@@ -255,11 +247,7 @@ pub fn run_variant(sc: &Scenario, variant: Variant) -> RunFigures {
             return fig;
         }
     }
-    let m = RunMetrics {
-        whole: whole.finish().ok(),
-        steady: steady.finish().ok(),
-        steady_window_s: s.steady_window_s,
-    };
+    let m = sinks.finish();
     if let Some(st) = m.steady {
         fig.es_rms_m = st.e_s.rms;
         fig.ex_rms_m = st.e_x.rms;
