@@ -21,10 +21,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use gantry_core::control::AnyController;
-use gantry_sim::{
-    simulate_into, CsvSink, Decimator, Drive, MetricsAccumulator, MetricsOptions, Sample,
-    SimConfig, Sink, Window,
-};
+use gantry_sim::{simulate_into, CsvSink, Decimator, Drive, Sample, SimConfig, Sink};
 
 mod common;
 
@@ -110,15 +107,7 @@ fn cpu_s() -> f64 {
 /// callgrind can count it alone (`--toggle-collect=hot::timed_run`).
 #[inline(never)]
 fn timed_run(cfg: &SimConfig, ctrl: &mut AnyController, sinks: &str) -> usize {
-    let opt = MetricsOptions::default();
-    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
-    let mut steady = MetricsAccumulator::new(
-        Window::Span {
-            t0_s: cfg.duration_s / 2.0,
-            t1_s: cfg.duration_s,
-        },
-        &opt,
-    );
+    let (mut whole, mut steady) = common::table_accumulators(cfg);
     // Only the `count` mode asks for the controller's signals (as every sink did before
     // `Sink::needs_signals`); in the others the counter reads nothing.
     let mut count = Count(0, sinks == "count");

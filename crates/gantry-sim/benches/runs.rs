@@ -15,10 +15,7 @@ use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gantry_core::control::AnyController;
-use gantry_sim::{
-    simulate_into, CsvSink, Decimator, Drive, MetricsAccumulator, MetricsOptions, Sample,
-    SimConfig, Sink, Window,
-};
+use gantry_sim::{simulate_into, CsvSink, Decimator, Drive, Sample, SimConfig, Sink};
 
 mod common;
 
@@ -57,15 +54,7 @@ fn run_lean(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
 
 /// The two metrics accumulators of `gantry paper` only (no log, no figures, no signals).
 fn run_with_metrics(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
-    let opt = MetricsOptions::default();
-    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
-    let mut steady = MetricsAccumulator::new(
-        Window::Span {
-            t0_s: cfg.duration_s / 2.0,
-            t1_s: cfg.duration_s,
-        },
-        &opt,
-    );
+    let (mut whole, mut steady) = common::table_accumulators(cfg);
     let mut count = Count(0, false);
     let mut sinks = (&mut count, (&mut whole, &mut steady));
     if let Err(e) = simulate_into(black_box(cfg), Drive::Closed(ctrl), &mut sinks) {
@@ -78,15 +67,7 @@ fn run_with_metrics(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
 /// The run with what `gantry paper` attaches: metrics (whole run and steady window), the figure
 /// decimator and the full-rate CSV log (written to `io::sink()`).
 fn run_with_outputs(cfg: &SimConfig, ctrl: &mut AnyController) -> usize {
-    let opt = MetricsOptions::default();
-    let mut whole = MetricsAccumulator::new(Window::WholeRun, &opt);
-    let mut steady = MetricsAccumulator::new(
-        Window::Span {
-            t0_s: cfg.duration_s / 2.0,
-            t1_s: cfg.duration_s,
-        },
-        &opt,
-    );
+    let (mut whole, mut steady) = common::table_accumulators(cfg);
     let mut thin = Decimator::new(2000);
     let mut csv = CsvSink::new(std::io::sink());
     let mut sinks = ((&mut whole, &mut steady), &mut thin, &mut csv);

@@ -55,3 +55,24 @@ pub fn case(name: &str) -> (SimConfig, AnyController) {
         None => panic!("no bench case named {name}"),
     }
 }
+
+/// The two metrics accumulators of `gantry paper`'s table: the whole run and the steady window
+/// (the second half of the run).
+#[allow(dead_code)] // used by two of the three benches
+pub fn table_accumulators(
+    cfg: &SimConfig,
+) -> (
+    gantry_sim::MetricsAccumulator,
+    gantry_sim::MetricsAccumulator,
+) {
+    use gantry_sim::metrics::Window;
+    let opt = gantry_sim::MetricsOptions::default();
+    let steady = Window::Span {
+        t0_s: cfg.duration_s / 2.0,
+        t1_s: cfg.duration_s,
+    };
+    (
+        gantry_sim::MetricsAccumulator::new(Window::WholeRun, &opt),
+        gantry_sim::MetricsAccumulator::new(steady, &opt),
+    )
+}
